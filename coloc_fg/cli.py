@@ -1,0 +1,140 @@
+"""The ``coloc-fg`` command.
+
+Every :class:`~coloc_fg.errors.ColocError` is printed as one line ``coloc-fg: error: ...`` on
+stderr with exit status 2 (as argparse does for bad arguments); no traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections.abc import Sequence
+
+from .errors import ColocError
+
+DEFAULT_FORMATS = ("tum", "euroc")
+
+
+def _add_eval(sub: argparse._SubParsersAction) -> None:
+    from .metrics import ALIGN_MODES
+
+    p = sub.add_parser(
+        "eval",
+        help="absolute trajectory error of EST against REF (evo-compatible figures)",
+        description="Absolute trajectory error of EST against REF. With the default "
+        "association the figures equal evo_ape's.",
+    )
+    p.add_argument("ref", help="reference trajectory file")
+    p.add_argument("est", help="estimated trajectory file")
+    p.add_argument("--ref-format", default="tum", help="format of REF (default: tum)")
+    p.add_argument("--est-format", default="tum", help="format of EST (default: tum)")
+    p.add_argument("--align", default="none", choices=ALIGN_MODES,
+                   help="alignment of EST onto REF before the error (default: none)")
+    p.add_argument("--t-max-diff", type=float, default=0.01, metavar="S",
+                   help="max. time difference [s] for associating stamps (default: 0.01)")
+    p.add_argument("--t-offset", type=float, default=0.0, metavar="S",
+                   help="time offset [s] added to EST's stamps (default: 0)")
+    p.add_argument("--association", default="nearest", choices=("nearest", "interpolate"),
+                   help="nearest stamp as evo (default) or interpolation of EST")
+    p.add_argument("--json", action="store_true", help="print one JSON object")
+    p.set_defaults(func=_cmd_eval)
+
+
+def _cmd_eval(args: argparse.Namespace) -> int:
+    from .io import read_trajectory
+    from .metrics import ate
+
+    ref = read_trajectory(args.ref, args.ref_format)
+    est = read_trajectory(args.est, args.est_format)
+    res = ate(ref, est, align=args.align, t_max_diff=args.t_max_diff, t_offset=args.t_offset,
+              association=args.association)
+    if args.json:
+        out = {"ref": args.ref, "est": args.est, **res.summary()}
+        out["transform"] = res.transform.tolist()
+        print(json.dumps(out))
+        return 0
+    label = {"none": "(not aligned)", "se3": "(with SE(3) Umeyama alignment)",
+             "sim3": "(with Sim(3) Umeyama alignment)",
+             "posyaw": "(with position + yaw alignment)",
+             "origin": "(with origin alignment)"}[args.align]
+    print("APE w.r.t. translation part (m)")
+    print(label)
+    print(f"matched {res.matched} pose pairs (max. time diff {args.t_max_diff} s, "
+          f"offset {args.t_offset} s)")
+    if args.align == "sim3":
+        print(f"scale {res.scale:.6f}")
+    print()
+    for key in ("max", "mean", "median", "min", "rmse", "std"):
+        print(f"{key:>10}\t{getattr(res, key + '_m'):.6f}")
+    print()
+    print("APE w.r.t. rotation angle (deg)")
+    for key in ("max", "mean", "median", "rmse"):
+        print(f"{key:>10}\t{getattr(res, 'rot_' + key + '_deg'):.6f}")
+    return 0
+
+
+def _add_simulate(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "simulate",
+        help="simulate the paper's protocol and print what the headsets and mocap deliver",
+        description="Simulate the paper's evaluation protocol (line, patrol, circle, "
+        "multi-user) with the default headset SLAM and mocap models, and print the table of "
+        "what each user's inputs look like against the ground truth.",
+    )
+    p.add_argument("--seed", type=int, default=0, help="random seed (default: 0)")
+    p.add_argument("--rate-hz", type=float, default=100.0,
+                   help="headset rate [Hz], 60-120 (default: 100)")
+    p.add_argument("--repetitions", type=int, default=10,
+                   help="repetitions of each single-user motion (default: 10)")
+    p.add_argument("--users", type=int, default=2, help="users in multi_user (default: 2)")
+    p.add_argument("--scenario", action="append",
+                   help="only these scenarios (repeatable; default: all)")
+    p.add_argument("--json", action="store_true", help="print one JSON object per row")
+    p.set_defaults(func=_cmd_simulate)
+
+
+def _cmd_simulate(args: argparse.Namespace) -> int:
+    from .sim.report import print_table, simulate_protocol_report
+
+    rows = simulate_protocol_report(
+        seed=args.seed, rate_hz=args.rate_hz, repetitions=args.repetitions,
+        n_users=args.users, scenarios=args.scenario,
+    )
+    if args.json:
+        for row in rows:
+            print(json.dumps(row))
+    else:
+        print_table(rows)
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="coloc-fg",
+        description="Co-located multi-user VR: headset SLAM aligned to motion capture.",
+    )
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"coloc-fg {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    _add_simulate(sub)
+    _add_eval(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args))
+    except ColocError as exc:
+        print(f"coloc-fg: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("coloc-fg: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

@@ -1,0 +1,174 @@
+"""Motion capture of a rigid body on the headset, as a client receives it over the network.
+
+The rigid body sits at a fixed, unknown offset from the eye centre: ``world_T_eye =
+world_T_body @ body_T_eye``. Each sample is captured at the mocap rate (with a random phase
+against the headset's frames), carries its capture stamp on the mocap clock (the headset clock
+plus ``clock_offset_s``) and arrives at the client ``latency_ms`` later on the headset clock,
+with jitter, in order (TCP). Samples can be lost to occlusion (bursts), be outliers (a marker
+swap), and before streaming starts the server sends a placeholder value.
+
+Defaults: 100 Hz, 70 ms latency (the paper's cross-correlation estimate, 7 frames at 100 Hz),
+4 ms jitter, sub-millimetre noise (Qualisys' own figures are well below 1 mm), 2 % of the
+samples lost in bursts of about 0.2 s, one outlier in 500 samples.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from .. import geometry as geo
+from ..errors import ConfigError
+from ..trajectory import Trajectory
+
+FloatArray = geo.FloatArray
+
+#: The value the paper's server sends before mocap streams, in Unity coordinates [m].
+PLACEHOLDER_POSITION_UNITY = (0.12345, 0.54321, 0.12345)
+#: The same, as an internal pose (identity rotation).
+PLACEHOLDER_POSE = geo.unity_to_internal(geo.make_pose(np.eye(3), PLACEHOLDER_POSITION_UNITY))
+
+
+def is_placeholder(poses: FloatArray, atol: float = 1e-6) -> np.ndarray:
+    """Whether each internal pose (N, 4, 4) is the server's placeholder value."""
+    return np.all(np.abs(np.asarray(poses) - PLACEHOLDER_POSE) <= atol, axis=(-1, -2))
+
+
+@dataclass(frozen=True)
+class MocapModel:
+    """Parameters of the mocap model [m, s, ms, deg]; see the module docstring."""
+
+    rate_hz: float = 100.0
+    latency_ms: float = 70.0  #: mean transport latency, capture to arrival
+    latency_jitter_ms: float = 4.0  #: sigma of the latency
+    clock_offset_s: float = 0.0  #: mocap clock minus headset clock
+    noise_pos_m: float = 0.0005
+    noise_rot_deg: float = 0.1
+    dropout_fraction: float = 0.02  #: fraction of samples lost to occlusion
+    dropout_mean_s: float = 0.2  #: mean length of an occlusion burst
+    outlier_rate: float = 0.002  #: fraction of samples that are marker swaps
+    outlier_pos_m: float = 0.05  #: sigma of an outlier's position error
+    outlier_rot_deg: float = 15.0  #: sigma of an outlier's rotation error per axis
+    stream_start_s: float = 1.0  #: before this (from the first frame) only placeholders arrive
+    offset_pos_m: tuple[float, float, float] = (0.06, 0.0, -0.09)  #: mean eye position in body
+    offset_pos_spread_m: float = 0.01  #: per-user sigma around that, per axis
+    offset_rot_deg: float = 3.0  #: per-user sigma of the body-to-eye rotation, per axis
+
+    def __post_init__(self) -> None:
+        if not 1.0 <= self.rate_hz <= 2000.0:
+            raise ConfigError(f"MocapModel.rate_hz must be in [1, 2000], got {self.rate_hz}")
+        if not 0.0 <= self.dropout_fraction < 1.0:
+            raise ConfigError(f"MocapModel.dropout_fraction must be in [0, 1), got "
+                             f"{self.dropout_fraction}")
+        if not 0.0 <= self.outlier_rate < 1.0:
+            raise ConfigError(f"MocapModel.outlier_rate must be in [0, 1), got "
+                             f"{self.outlier_rate}")
+        for name in ("latency_ms", "latency_jitter_ms", "noise_pos_m", "noise_rot_deg",
+                     "dropout_mean_s", "outlier_pos_m", "outlier_rot_deg", "stream_start_s",
+                     "offset_pos_spread_m", "offset_rot_deg"):
+            v = getattr(self, name)
+            if not np.isfinite(v) or v < 0:
+                raise ConfigError(f"MocapModel.{name} must be finite and >= 0, got {v}")
+
+    def draw_offset(self, rng: np.random.Generator) -> FloatArray:
+        """A user's ``body_T_eye`` (4, 4)."""
+        rot = Rotation.from_rotvec(rng.normal(0, np.radians(self.offset_rot_deg), 3))
+        pos = np.asarray(self.offset_pos_m) + rng.normal(0, self.offset_pos_spread_m, 3)
+        return geo.make_pose(rot.as_matrix(), pos)
+
+
+@dataclass(frozen=True)
+class MocapStream:
+    """Samples of one rigid body as received by a client.
+
+    ``poses`` are ``world_T_body``; NaN where the body was not seen (``valid`` False).
+    """
+
+    body: str
+    capture_stamps: FloatArray  #: on the mocap clock [s]
+    arrival_stamps: FloatArray  #: on the headset clock [s], non-decreasing
+    poses: FloatArray
+    valid: np.ndarray  #: the body was seen
+    placeholder: np.ndarray  #: the server's placeholder value, not a measurement
+    outlier: np.ndarray  #: truth: a marker swap (for tests and diagnostics)
+
+    def __len__(self) -> int:
+        return len(self.capture_stamps)
+
+    @property
+    def measured(self) -> np.ndarray:
+        """Samples that carry a measurement: valid and not the placeholder."""
+        return self.valid & ~self.placeholder
+
+    def trajectory(self, stamp: str = "capture") -> Trajectory:
+        """The measured samples as ``world_T_body``, stamped by ``capture`` or ``arrival``."""
+        m = self.measured
+        stamps = self.capture_stamps if stamp == "capture" else self.arrival_stamps
+        if stamp not in ("capture", "arrival"):
+            raise ValueError(f"stamp must be 'capture' or 'arrival', got {stamp!r}")
+        return Trajectory(stamps[m], self.poses[m], "world", self.body)
+
+    def arrived_by(self, t: float) -> int:
+        """How many samples have arrived by headset time ``t`` [s] (a prefix)."""
+        return int(np.searchsorted(self.arrival_stamps, t, side="right"))
+
+
+def _dropout_mask(n: int, dt: float, fraction: float, mean_s: float,
+                  rng: np.random.Generator) -> np.ndarray:
+    """True where seen: alternating exponential runs of seen and lost samples."""
+    if fraction <= 0 or n == 0:
+        return np.ones(n, dtype=bool)
+    mean_lost = max(mean_s / dt, 1.0)
+    mean_seen = mean_lost * (1 - fraction) / fraction
+    n_runs = int(2 * n / (mean_lost + mean_seen)) + 10
+    seen_len = np.ceil(rng.exponential(max(mean_seen - 0.5, 0.5), n_runs)).astype(int)
+    lost_len = np.ceil(rng.exponential(max(mean_lost - 0.5, 0.5), n_runs)).astype(int)
+    first_seen = rng.uniform() > fraction
+    lengths = np.column_stack([seen_len, lost_len] if first_seen else [lost_len, seen_len])
+    values = np.tile([first_seen, not first_seen], n_runs)
+    mask = np.repeat(values, lengths.ravel())
+    while len(mask) < n:  # pragma: no cover - the runs above cover n with margin
+        mask = np.concatenate([mask, np.ones(n, dtype=bool)])
+    return mask[:n]
+
+
+def simulate_mocap(
+    stamps: FloatArray,
+    world_T_eye: Trajectory,
+    body_T_eye: FloatArray,
+    model: MocapModel,
+    rng: np.random.Generator,
+    body: str = "body",
+) -> MocapStream:
+    """Mocap samples of the body carrying ``body_T_eye`` over the span of ``stamps``."""
+    phase = rng.uniform(0, 1.0 / model.rate_hz)
+    t0, t1 = stamps[0], stamps[-1]
+    capture = t0 + phase + np.arange(int(np.floor((t1 - t0 - phase) * model.rate_hz)) + 1) \
+        / model.rate_hz
+    n = len(capture)
+    truth = world_T_eye.interpolate(capture).poses @ geo.inverse(body_T_eye)
+    noise = geo.make_pose(
+        Rotation.from_rotvec(rng.normal(0, np.radians(model.noise_rot_deg), (n, 3))).as_matrix(),
+        rng.normal(0, model.noise_pos_m, (n, 3)),
+    )
+    poses = truth @ noise
+    outlier = rng.uniform(size=n) < model.outlier_rate
+    k = int(outlier.sum())
+    if k:
+        swap = geo.make_pose(
+            Rotation.from_rotvec(rng.normal(0, np.radians(model.outlier_rot_deg), (k, 3)))
+            .as_matrix(), rng.normal(0, model.outlier_pos_m, (k, 3)))
+        poses[outlier] = poses[outlier] @ swap
+    valid = _dropout_mask(n, 1.0 / model.rate_hz, model.dropout_fraction, model.dropout_mean_s,
+                          rng)
+    placeholder = capture < t0 + model.stream_start_s
+    poses[placeholder] = PLACEHOLDER_POSE
+    valid |= placeholder  # the placeholder always arrives
+    outlier &= valid & ~placeholder
+    poses[~valid] = np.nan
+    latency = rng.normal(model.latency_ms, model.latency_jitter_ms, n) / 1000.0
+    arrival = np.maximum.accumulate(capture + np.maximum(latency, 0.0))
+    return MocapStream(body, capture + model.clock_offset_s, arrival, poses, valid, placeholder,
+                       outlier)

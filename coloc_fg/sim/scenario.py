@@ -1,0 +1,142 @@
+"""Scenarios of the paper's protocol: users, their truth, what their headsets and mocap report.
+
+``simulate("line", SimConfig(), seed=0)`` gives one continuous run of the line motion (10
+repetitions by default); ``simulate("multi_user", ..., run=k)`` one of the multi-user runs
+(2 users, 4 fist-bump cycles). Every random draw comes from one
+:class:`numpy.random.SeedSequence` of (seed, scenario, run), spawned per user, so a result
+depends on nothing but its arguments.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .. import geometry as geo
+from ..errors import ConfigError
+from ..trajectory import Trajectory
+from . import motion as mo
+from .headset import HeadsetModel, HeadsetRecording, simulate_headset
+from .mocap import MocapModel, MocapStream, simulate_mocap
+
+SCENARIOS = ("line", "patrol", "circle", "multi_user")
+FloatArray = geo.FloatArray
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """What to simulate. Units: Hz, s, m."""
+
+    rate_hz: float = 100.0  #: headset frame rate, 60-120 Hz
+    repetitions: int = 10  #: repetitions of a single-user motion in one run
+    n_users: int = 2  #: users in multi_user
+    cycles: int = 4  #: fist-bump cycles per multi-user run
+    duration_s: float | None = None  #: if set, repeat the motion to exactly this long
+    eye_height_m: tuple[float, float] = (1.6, 1.8)  #: uniform range of users' eye heights
+    walk: mo.WalkParams = field(default_factory=mo.WalkParams)
+    headset: HeadsetModel = field(default_factory=HeadsetModel)
+    mocap: MocapModel = field(default_factory=MocapModel)
+
+    def __post_init__(self) -> None:
+        if not 60.0 <= self.rate_hz <= 120.0:
+            raise ConfigError(f"SimConfig.rate_hz must be in [60, 120] Hz, got {self.rate_hz}")
+        if self.repetitions < 1 or self.cycles < 1 or self.n_users < 1:
+            raise ConfigError("SimConfig.repetitions, cycles and n_users must be >= 1")
+        if self.duration_s is not None and not self.duration_s > 0:
+            raise ConfigError(f"SimConfig.duration_s must be > 0, got {self.duration_s}")
+
+
+@dataclass(frozen=True)
+class UserTruth:
+    """Ground truth of one user, in the world (room) frame."""
+
+    world_T_eye: Trajectory
+    world_T_lhand: Trajectory
+    world_T_rhand: Trajectory
+    body_T_eye: FloatArray  #: the mocap rigid body's fixed offset to the eye centre
+    eye_height_m: float
+
+
+@dataclass(frozen=True)
+class SimUser:
+    name: str
+    truth: UserTruth
+    headset: HeadsetRecording
+    mocap: MocapStream
+
+
+@dataclass(frozen=True)
+class Scenario:
+    name: str
+    run: int
+    seed: int
+    rate_hz: float
+    users: list[SimUser]
+    fistbump_stamps: FloatArray  #: instants of right-hand contact [s] (multi-user only)
+
+    @property
+    def stamps(self) -> FloatArray:
+        return self.users[0].truth.world_T_eye.stamps
+
+
+def _single_user_segments(name: str, cfg: SimConfig) -> list[mo.Segment]:
+    make = mo.SINGLE_USER_PATHS[name]
+    reps = cfg.repetitions
+    if cfg.duration_s is not None:
+        one = mo.path_duration(make(1, cfg.walk))
+        two = mo.path_duration(make(2, cfg.walk))
+        reps = max(1, math.ceil((cfg.duration_s - one) / max(two - one, 1e-6)) + 1)
+    return make(reps, cfg.walk)
+
+
+def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 0) -> Scenario:
+    """Simulate one run of scenario ``name`` (one of :data:`SCENARIOS`)."""
+    cfg = cfg or SimConfig()
+    if name not in SCENARIOS:
+        raise ConfigError(f"unknown scenario {name!r}; known: {', '.join(SCENARIOS)}")
+    ss = np.random.SeedSequence([seed, SCENARIOS.index(name), run])
+    path_rng = np.random.default_rng(ss.spawn(1)[0])
+    if name == "multi_user":
+        cycles = cfg.cycles
+        if cfg.duration_s is not None:
+            _, bumps = mo.multi_user_paths(cfg.n_users, 1, cfg.walk,
+                                           np.random.default_rng(0))
+            cycles = max(1, math.ceil(cfg.duration_s / (bumps[0] + 8.0)) + 1)
+        paths, bumps = mo.multi_user_paths(cfg.n_users, cycles, cfg.walk, path_rng)
+        n_users = cfg.n_users
+    else:
+        paths, bumps, n_users = [_single_user_segments(name, cfg)], [], 1
+    duration = max(mo.path_duration(p) for p in paths) + 1.0
+    if cfg.duration_s is not None:
+        duration = cfg.duration_s
+    stamps = np.arange(int(round(duration * cfg.rate_hz)) + 1) / cfg.rate_hz
+    fist = np.array([b for b in bumps if b <= stamps[-1]])
+
+    users = []
+    for i, user_ss in enumerate(ss.spawn(n_users + 1)[1:]):
+        rng = np.random.default_rng(user_ss)
+        height = rng.uniform(*cfg.eye_height_m)
+        planar = mo.sample_path(paths[i], stamps)
+        contact = None
+        if name == "multi_user":
+            direction = np.array([np.cos(np.pi + 2 * np.pi * i / n_users),
+                                  np.sin(np.pi + 2 * np.pi * i / n_users)])
+            contact = np.tile(np.r_[0.04 * direction, 1.25], (len(stamps), 1))
+        body = mo.head_and_hands(planar, height, cfg.walk, rng, contact)
+        world_T_eye = Trajectory(stamps, body.world_T_eye, "world", "eye")
+        body_T_eye = cfg.mocap.draw_offset(rng)
+        truth = UserTruth(
+            world_T_eye=world_T_eye,
+            world_T_lhand=Trajectory(stamps, body.world_T_lhand, "world", "lhand"),
+            world_T_rhand=Trajectory(stamps, body.world_T_rhand, "world", "rhand"),
+            body_T_eye=body_T_eye,
+            eye_height_m=float(height),
+        )
+        headset = simulate_headset(stamps, body.world_T_eye, body.world_T_lhand,
+                                   body.world_T_rhand, cfg.headset, rng)
+        mocap = simulate_mocap(stamps, world_T_eye, body_T_eye, cfg.mocap, rng,
+                               body=f"user{i + 1}")
+        users.append(SimUser(f"user{i + 1}", truth, headset, mocap))
+    return Scenario(name, run, seed, cfg.rate_hz, users, fist)
