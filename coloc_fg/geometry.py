@@ -26,10 +26,10 @@ def make_pose(rotation: ArrayLike, translation: ArrayLike) -> FloatArray:
     rotation = np.asarray(rotation, dtype=float)
     translation = np.asarray(translation, dtype=float)
     shape = np.broadcast_shapes(rotation.shape[:-2], translation.shape[:-1])
-    poses = np.zeros((*shape, 4, 4))
+    poses = np.empty((*shape, 4, 4))
     poses[..., :3, :3] = rotation
     poses[..., :3, 3] = translation
-    poses[..., 3, 3] = 1.0
+    poses[..., 3, :] = (0.0, 0.0, 0.0, 1.0)
     return poses
 
 
@@ -202,10 +202,9 @@ def is_rotation(matrices: ArrayLike, atol: float = 1e-6) -> NDArray[np.bool_]:
     """Whether each (..., 3, 3) matrix is a proper rotation (orthonormal, det +1)."""
     m = np.asarray(matrices, dtype=float)
     shape = m.shape[:-2]
-    # nine rows of N entries each: elementwise arithmetic on long contiguous rows is far
-    # faster than reductions over the small trailing axes of an (N, 3, 3) stack
-    e = np.ascontiguousarray(m.reshape(-1, 9).T)
-    c0, c1, c2 = (e[0], e[3], e[6]), (e[1], e[4], e[7]), (e[2], e[5], e[8])
+    # elementwise arithmetic on the nine entries (strided views, no copies) is far faster
+    # than reductions over the small trailing axes of an (N, 3, 3) stack
+    c0, c1, c2 = ((m[..., 0, j], m[..., 1, j], m[..., 2, j]) for j in range(3))
 
     def dot(a: tuple, b: tuple) -> FloatArray:
         return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
@@ -219,7 +218,7 @@ def is_rotation(matrices: ArrayLike, atol: float = 1e-6) -> NDArray[np.bool_]:
     cross = (c1[1] * c2[2] - c1[2] * c2[1], c1[2] * c2[0] - c1[0] * c2[2],
              c1[0] * c2[1] - c1[1] * c2[0])
     ok &= np.abs(dot(c0, cross) - 1.0) <= atol
-    return ok.reshape(shape)
+    return np.broadcast_to(ok, shape)
 
 
 def orthonormalize(rotations: ArrayLike) -> FloatArray:

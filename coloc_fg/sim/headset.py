@@ -85,10 +85,15 @@ class HeadsetRecording:
 
 def _noise_poses(poses: FloatArray, rng: np.random.Generator, pos_m: float, rot_deg: float
                  ) -> FloatArray:
+    """``poses @ [dR, dt]`` with dR, dt white noise in the child frame."""
     n = len(poses)
-    d = geo.make_pose(Rotation.from_rotvec(rng.normal(0, np.radians(rot_deg), (n, 3)))
-                      .as_matrix(), rng.normal(0, pos_m, (n, 3)))
-    return poses @ d
+    d_rot = Rotation.from_rotvec(rng.normal(0, np.radians(rot_deg), (n, 3))).as_matrix()
+    d_pos = rng.normal(0, pos_m, (n, 3))
+    out = np.empty_like(poses)
+    np.matmul(poses[:, :3, :3], d_rot, out=out[:, :3, :3])
+    out[:, :3, 3] = poses[:, :3, 3] + np.einsum("nij,nj->ni", poses[:, :3, :3], d_pos)
+    out[:, 3] = poses[:, 3]
+    return out
 
 
 def simulate_headset(
