@@ -109,6 +109,82 @@ def _cmd_simulate(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_run(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "run",
+        help="run an experiment config: every strategy side by side",
+        description="Run an experiment (scenarios x seeds x strategies) and print the tables "
+        "of the paper's Tables 1 and 2, one column per strategy. Without CONFIG the built-in "
+        "defaults run (the paper's protocol, one seed).",
+    )
+    p.add_argument("config", nargs="?", help="experiment YAML file (default: built-in)")
+    p.add_argument("--out", help="results folder (default: results/<experiment>)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override one config value, e.g. --set seeds=[0,1,2] (repeatable)")
+    p.add_argument("--force", action="store_true",
+                   help="replace the results in an existing --out folder")
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    p.set_defaults(func=_cmd_run)
+
+
+def _cmd_run(args: argparse.Namespace) -> int:
+    import shutil
+    import tempfile
+    from pathlib import Path
+
+    from .config import load_config
+    from .errors import ConfigError
+    from .experiment import format_tables, run_experiment, trajectory_figure, write_outputs
+
+    cfg = load_config(args.config, args.set)
+    out = Path(args.out or f"results/{cfg.experiment}")
+    if (out / "results.csv").exists() and not args.force:
+        raise ConfigError(f"{out}: already holds results.csv; choose another --out or pass "
+                          "--force to replace it")
+    out.parent.mkdir(parents=True, exist_ok=True)
+    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    try:
+        figures = tmp / "figures"
+        drawn: set[str] = set()
+
+        def on_run(output) -> None:  # first run of each scenario
+            if cfg.figures and output.spec.name not in drawn:
+                figures.mkdir(exist_ok=True)
+                trajectory_figure(figures / f"{output.spec.name}.png", output)
+                drawn.add(output.spec.name)
+
+        total = sum(spec.runs for spec in cfg.scenarios) * len(cfg.seeds)
+        bar = None
+        if not args.quiet and sys.stderr.isatty():
+            from tqdm import tqdm
+
+            bar = tqdm(total=total, unit="run", file=sys.stderr)
+
+        def after_run(output) -> None:
+            on_run(output)
+            if bar is not None:
+                bar.set_description(f"{output.spec.name} seed {output.seed} run {output.run}")
+                bar.update(1)
+
+        rows = run_experiment(cfg, on_run=after_run)
+        if bar is not None:
+            bar.close()
+        strategies = [s.column for s in cfg.strategies]
+        tables = format_tables(rows, strategies)
+        write_outputs(tmp, cfg, rows)
+        (tmp / "tables.txt").write_text(tables)
+        if out.exists():
+            shutil.rmtree(out)
+        tmp.rename(out)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+    print(tables)
+    print(f"wrote {out / 'results.csv'} ({len(rows)} rows), {out / 'config.resolved.yaml'}"
+          + (f", figures in {out / 'figures'}" if cfg.figures else ""))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="coloc-fg",
@@ -118,6 +194,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"coloc-fg {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    _add_run(sub)
     _add_simulate(sub)
     _add_eval(sub)
     return parser

@@ -265,9 +265,13 @@ def _latency_signal(traj: Trajectory, grid: FloatArray, kind: str, cutoff_hz: fl
     sampled = traj.interpolate(grid)
     if kind == "angular_velocity":
         sig = _angular_velocity(sampled.rotations, np.full(len(grid) - 1, dt))
+        sig = np.vstack([sig, sig[-1:]])
+    elif kind == "velocity":
+        sig = np.diff(sampled.positions, axis=0) / dt
+        sig = np.vstack([sig, sig[-1:]])
     else:  # speed
         sig = np.linalg.norm(np.diff(sampled.positions, axis=0), axis=1)[:, None] / dt
-    sig = np.vstack([sig, sig[-1:]])
+        sig = np.vstack([sig, sig[-1:]])
     idx = np.clip(np.searchsorted(traj.stamps, grid, side="right"), 1, len(traj) - 1)
     gap = (traj.stamps[idx] - traj.stamps[idx - 1]) > max_gap_s
     # a gap spoils the filtered signal around it: widen by the filter's support
@@ -293,7 +297,7 @@ def estimate_latency(
     rate_hz: float = 100.0,
     max_lag_s: float = 0.5,
     subframe: bool = True,
-    signal: Literal["angular_velocity", "speed"] = "angular_velocity",
+    signal: Literal["angular_velocity", "speed", "velocity"] = "angular_velocity",
     cutoff_hz: float = 4.0,
     max_gap_s: float = 0.05,
     max_rate_rad_s: float = 20.0,
@@ -304,7 +308,10 @@ def estimate_latency(
     rig: the default signal is the angular velocity in each body's own frame, which is the
     same for rigidly attached bodies up to one fixed rotation (fitted at every lag by the
     Kabsch method), whatever world frame each is expressed in. ``speed`` (the norm of the
-    linear velocity) is the alternative for trajectories without meaningful rotation.
+    linear velocity) is the alternative for trajectories without meaningful rotation, and
+    ``velocity`` compares the velocity vectors, for two trajectories of the same point in the
+    same frame (a displayed pose against the truth): unlike positions, velocities are blind
+    to a constant offset and nearly so to a small yaw error.
 
     Both are resampled at ``rate_hz`` over their common span and low-passed at
     ``cutoff_hz``. Samples that spike faster than ``max_rate_rad_s`` (marker swaps) are
@@ -315,9 +322,9 @@ def estimate_latency(
     linear interpolation, which damps noise at half-frame shifts and biases the result
     towards them.
     """
-    if signal not in ("angular_velocity", "speed"):
-        raise TrajectoryError(f"unknown latency signal {signal!r}: use 'angular_velocity' "
-                              "or 'speed'")
+    if signal not in ("angular_velocity", "speed", "velocity"):
+        raise TrajectoryError(f"unknown latency signal {signal!r}: use 'angular_velocity', "
+                              "'speed' or 'velocity'")
     ref = _clean_for_latency(reference, max_rate_rad_s)
     dly = _clean_for_latency(delayed, max_rate_rad_s)
     t0 = max(ref.stamps[0], dly.stamps[0])

@@ -186,3 +186,10 @@ def test_relative_vector_error():
     a, b = np.zeros((2, 3)), np.array([[1.0, 0, 0], [0, 1, 0]])
     seen_b = b + [[0.0, 0.03, 0.0], [0.04, 0.0, 0.0]]
     np.testing.assert_allclose(relative_vector_error(a, b, a, seen_b), [0.03, 0.04])
+
+
+def test_latency_from_velocities_of_the_same_point():
+    truth = random_trajectory(10, n=6000)
+    offset = truth.premultiply(geo.pose_from_xyz_yaw([0.3, -0.2, 0.05], 0.01), "world")
+    res = estimate_latency(truth, offset.shifted(0.062), signal="velocity")
+    assert res.lag_frames == 6 and res.latency_s == pytest.approx(0.062, abs=2e-4)

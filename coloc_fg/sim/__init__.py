@@ -1,7 +1,8 @@
 """Simulation of the paper's protocol: motions, headset SLAM, mocap, multi-user scenarios."""
 
+from ..mocap import PLACEHOLDER_POSE, MocapStream
 from .headset import HeadsetModel, HeadsetRecording
-from .mocap import PLACEHOLDER_POSE, MocapModel, MocapStream
+from .mocap import MocapModel
 from .motion import WalkParams
 from .scenario import SCENARIOS, Scenario, SimConfig, SimUser, UserTruth, simulate
 

@@ -9,7 +9,7 @@ swap), and before streaming starts the server sends a placeholder value.
 
 Defaults: 100 Hz, 70 ms latency (the paper's cross-correlation estimate, 7 frames at 100 Hz),
 4 ms jitter, sub-millimetre noise (Qualisys' own figures are well below 1 mm), 2 % of the
-samples lost in bursts of about 0.2 s, one outlier in 500 samples.
+samples lost in bursts of about 0.2 s, one outlier (marker swap) in 5000 samples.
 """
 
 from __future__ import annotations
@@ -21,20 +21,10 @@ from scipy.spatial.transform import Rotation
 
 from .. import geometry as geo
 from ..errors import ConfigError
+from ..mocap import PLACEHOLDER_POSE, MocapStream
 from ..trajectory import Trajectory
 
 FloatArray = geo.FloatArray
-
-#: The value the paper's server sends before mocap streams, in Unity coordinates [m].
-PLACEHOLDER_POSITION_UNITY = (0.12345, 0.54321, 0.12345)
-#: The same, as an internal pose (identity rotation).
-PLACEHOLDER_POSE = geo.unity_to_internal(geo.make_pose(np.eye(3), PLACEHOLDER_POSITION_UNITY))
-
-
-def is_placeholder(poses: FloatArray, atol: float = 1e-6) -> np.ndarray:
-    """Whether each internal pose (N, 4, 4) is the server's placeholder value."""
-    return np.all(np.abs(np.asarray(poses) - PLACEHOLDER_POSE) <= atol, axis=(-1, -2))
-
 
 @dataclass(frozen=True)
 class MocapModel:
@@ -48,7 +38,7 @@ class MocapModel:
     noise_rot_deg: float = 0.1
     dropout_fraction: float = 0.02  #: fraction of samples lost to occlusion
     dropout_mean_s: float = 0.2  #: mean length of an occlusion burst
-    outlier_rate: float = 0.002  #: fraction of samples that are marker swaps
+    outlier_rate: float = 0.0002  #: fraction of samples that are marker swaps (~1 a minute)
     outlier_pos_m: float = 0.05  #: sigma of an outlier's position error
     outlier_rot_deg: float = 15.0  #: sigma of an outlier's rotation error per axis
     stream_start_s: float = 1.0  #: before this (from the first frame) only placeholders arrive
@@ -77,42 +67,6 @@ class MocapModel:
         rot = Rotation.from_rotvec(rng.normal(0, np.radians(self.offset_rot_deg), 3))
         pos = np.asarray(self.offset_pos_m) + rng.normal(0, self.offset_pos_spread_m, 3)
         return geo.make_pose(rot.as_matrix(), pos)
-
-
-@dataclass(frozen=True)
-class MocapStream:
-    """Samples of one rigid body as received by a client.
-
-    ``poses`` are ``world_T_body``; NaN where the body was not seen (``valid`` False).
-    """
-
-    body: str
-    capture_stamps: FloatArray  #: on the mocap clock [s]
-    arrival_stamps: FloatArray  #: on the headset clock [s], non-decreasing
-    poses: FloatArray
-    valid: np.ndarray  #: the body was seen
-    placeholder: np.ndarray  #: the server's placeholder value, not a measurement
-    outlier: np.ndarray  #: truth: a marker swap (for tests and diagnostics)
-
-    def __len__(self) -> int:
-        return len(self.capture_stamps)
-
-    @property
-    def measured(self) -> np.ndarray:
-        """Samples that carry a measurement: valid and not the placeholder."""
-        return self.valid & ~self.placeholder
-
-    def trajectory(self, stamp: str = "capture") -> Trajectory:
-        """The measured samples as ``world_T_body``, stamped by ``capture`` or ``arrival``."""
-        m = self.measured
-        stamps = self.capture_stamps if stamp == "capture" else self.arrival_stamps
-        if stamp not in ("capture", "arrival"):
-            raise ValueError(f"stamp must be 'capture' or 'arrival', got {stamp!r}")
-        return Trajectory(stamps[m], self.poses[m], "world", self.body)
-
-    def arrived_by(self, t: float) -> int:
-        """How many samples have arrived by headset time ``t`` [s] (a prefix)."""
-        return int(np.searchsorted(self.arrival_stamps, t, side="right"))
 
 
 def _dropout_mask(n: int, dt: float, fraction: float, mean_s: float,

@@ -39,6 +39,7 @@ class WalkParams:
     look_pitch_rad: float = np.radians(4.0)  #: amplitude of slow look-around in pitch
     pitch_down_rad: float = np.radians(8.0)  #: mean downward pitch (looking ahead at the floor)
     roll_rad: float = np.radians(1.5)  #: roll with each step
+    look_roll_rad: float = 0.0  #: amplitude of slow head roll (used by the calibration motion)
     neck_to_eye_m: tuple[float, float, float] = (0.09, 0.0, 0.11)  #: eye in the neck frame
 
 
@@ -101,12 +102,15 @@ class Segment:
             s, speed, _ = _smooth_profile(tau, length, self.v_max, self.ramp)
             direction = (p1 - p0) / length if length > 0 else np.zeros(2)
             return p0 + s[:, None] * direction, np.full(n, self.yaw0), speed
-        if self.kind == "arc":
+        if self.kind in ("arc", "walk_arc"):
             length = abs(self.angle1 - self.angle0) * self.radius
             s, speed, _ = _smooth_profile(tau, length, self.v_max, self.ramp)
-            ang = self.angle0 + np.sign(self.angle1 - self.angle0) * s / self.radius
+            sign = np.sign(self.angle1 - self.angle0)
+            ang = self.angle0 + sign * s / self.radius
             c = np.asarray(self.centre, dtype=float)
             xy = c + self.radius * np.column_stack([np.cos(ang), np.sin(ang)])
+            if self.kind == "walk_arc":  # facing the direction of travel
+                return xy, ang + sign * np.pi / 2, speed
             return xy, ang + np.pi, speed  # facing the centre
         if self.kind == "turn":
             u = np.clip(tau / self.duration, 0.0, 1.0) if self.duration > 0 else np.ones(n)
@@ -199,7 +203,26 @@ def patrol_path(repetitions: int, w: WalkParams, half_x_m: float = 2.5, half_y_m
     return segs
 
 
-SINGLE_USER_PATHS = {"line": line_path, "circle": circle_path, "patrol": patrol_path}
+def calibration_path(repetitions: int, w: WalkParams, radius_m: float = 0.5) -> list[Segment]:
+    """A slow small circle, one lap per repetition: the walk of a calibration recording, during
+    which the user also looks around widely (see :data:`CALIBRATION_LOOK`)."""
+    slow = WalkParams(**{**w.__dict__, "speed_mps": 0.3, "sidestep_speed_mps": 0.3, "ramp_s": 1.0})
+    segs = [pause(np.array([radius_m, 0.0]), np.pi / 2, 2.0)]
+    for k in range(repetitions):
+        a0 = 2 * np.pi * k
+        seg = arc(np.zeros(2), radius_m, a0, a0 + 2 * np.pi, slow)
+        segs.append(Segment("walk_arc", seg.duration, seg.start, centre=seg.centre,
+                            radius=seg.radius, angle0=seg.angle0, angle1=seg.angle1,
+                            v_max=slow.speed_mps, ramp=slow.ramp_s))
+    return segs
+
+
+#: Head motion of a calibration recording: wide, slow rotations about every axis.
+CALIBRATION_LOOK = {"look_yaw_rad": np.radians(45.0), "look_pitch_rad": np.radians(25.0),
+                    "look_roll_rad": np.radians(15.0)}
+
+SINGLE_USER_PATHS = {"line": line_path, "circle": circle_path, "patrol": patrol_path,
+                     "calibration": calibration_path}
 
 
 # --- multi-user: distinct paths, then a fist bump at the centre ------------------------------
@@ -367,6 +390,8 @@ def head_and_hands(path: PlanarPath, eye_height_m: float, w: WalkParams,
     pitch = w.pitch_down_rad + _smooth_noise(t, rng, w.look_pitch_rad, 0.05, 0.3, 3) \
         + np.radians(0.8) * gait * np.cos(2 * np.pi * steps)
     roll = w.roll_rad * gait * np.sin(np.pi * steps)
+    if w.look_roll_rad > 0:
+        roll = roll + _smooth_noise(t, rng, w.look_roll_rad, 0.1, 0.5, 3)
     rot = geo.euler_zyx(yaw, pitch, roll)
     neck = np.column_stack([neck_xy, neck_z])
     eye_pos = neck + rot @ neck_to_eye

@@ -16,12 +16,16 @@ import numpy as np
 
 from .. import geometry as geo
 from ..errors import ConfigError
+from ..mocap import MocapStream
 from ..trajectory import Trajectory
 from . import motion as mo
 from .headset import HeadsetModel, HeadsetRecording, simulate_headset
-from .mocap import MocapModel, MocapStream, simulate_mocap
+from .mocap import MocapModel, simulate_mocap
 
 SCENARIOS = ("line", "patrol", "circle", "multi_user")
+#: A calibration recording: slow walking with wide head rotations (not part of the protocol).
+CALIBRATION = "calibration"
+_SEED_INDEX = {name: i for i, name in enumerate((*SCENARIOS, CALIBRATION))}
 FloatArray = geo.FloatArray
 
 
@@ -82,7 +86,7 @@ class Scenario:
 
 
 def _single_user_segments(name: str, cfg: SimConfig) -> list[mo.Segment]:
-    make = mo.SINGLE_USER_PATHS[name]
+    make = mo.SINGLE_USER_PATHS[name]  # line, patrol, circle or calibration
     reps = cfg.repetitions
     if cfg.duration_s is not None:
         one = mo.path_duration(make(1, cfg.walk))
@@ -91,12 +95,20 @@ def _single_user_segments(name: str, cfg: SimConfig) -> list[mo.Segment]:
     return make(reps, cfg.walk)
 
 
-def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 0) -> Scenario:
-    """Simulate one run of scenario ``name`` (one of :data:`SCENARIOS`)."""
+def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 0,
+             body_T_eye: list[FloatArray] | None = None, user_seeds: list[int] | None = None
+             ) -> Scenario:
+    """Simulate one run of scenario ``name`` (one of :data:`SCENARIOS`, or ``calibration``).
+
+    ``body_T_eye`` fixes the users' mocap offsets (else drawn per user), and ``user_seeds``
+    the seeds of the users' eye heights and offsets (else from the run's seed): a calibration
+    recording and a session of the same user share them.
+    """
     cfg = cfg or SimConfig()
-    if name not in SCENARIOS:
-        raise ConfigError(f"unknown scenario {name!r}; known: {', '.join(SCENARIOS)}")
-    ss = np.random.SeedSequence([seed, SCENARIOS.index(name), run])
+    if name not in _SEED_INDEX:
+        raise ConfigError(f"unknown scenario {name!r}; known: {', '.join(SCENARIOS)}, "
+                          f"{CALIBRATION}")
+    ss = np.random.SeedSequence([seed, _SEED_INDEX[name], run])
     path_rng = np.random.default_rng(ss.spawn(1)[0])
     if name == "multi_user":
         cycles = cfg.cycles
@@ -114,29 +126,34 @@ def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 
     stamps = np.arange(int(round(duration * cfg.rate_hz)) + 1) / cfg.rate_hz
     fist = np.array([b for b in bumps if b <= stamps[-1]])
 
+    walk = cfg.walk
+    if name == CALIBRATION:
+        walk = mo.WalkParams(**{**walk.__dict__, **mo.CALIBRATION_LOOK})
     users = []
     for i, user_ss in enumerate(ss.spawn(n_users + 1)[1:]):
         rng = np.random.default_rng(user_ss)
-        height = rng.uniform(*cfg.eye_height_m)
+        person = rng if user_seeds is None else np.random.default_rng([user_seeds[i], i])
+        height = person.uniform(*cfg.eye_height_m)
         planar = mo.sample_path(paths[i], stamps)
         contact = None
         if name == "multi_user":
             direction = np.array([np.cos(np.pi + 2 * np.pi * i / n_users),
                                   np.sin(np.pi + 2 * np.pi * i / n_users)])
             contact = np.tile(np.r_[0.04 * direction, 1.25], (len(stamps), 1))
-        body = mo.head_and_hands(planar, height, cfg.walk, rng, contact)
+        body = mo.head_and_hands(planar, height, walk, rng, contact)
         world_T_eye = Trajectory(stamps, body.world_T_eye, "world", "eye")
-        body_T_eye = cfg.mocap.draw_offset(rng)
+        drawn = cfg.mocap.draw_offset(person)
+        offset = drawn if body_T_eye is None else np.asarray(body_T_eye[i], dtype=float)
         truth = UserTruth(
             world_T_eye=world_T_eye,
             world_T_lhand=Trajectory(stamps, body.world_T_lhand, "world", "lhand"),
             world_T_rhand=Trajectory(stamps, body.world_T_rhand, "world", "rhand"),
-            body_T_eye=body_T_eye,
+            body_T_eye=offset,
             eye_height_m=float(height),
         )
         headset = simulate_headset(stamps, body.world_T_eye, body.world_T_lhand,
                                    body.world_T_rhand, cfg.headset, rng)
-        mocap = simulate_mocap(stamps, world_T_eye, body_T_eye, cfg.mocap, rng,
+        mocap = simulate_mocap(stamps, world_T_eye, offset, cfg.mocap, rng,
                                body=f"user{i + 1}")
         users.append(SimUser(f"user{i + 1}", truth, headset, mocap))
     return Scenario(name, run, seed, cfg.rate_hz, users, fist)

@@ -5,8 +5,8 @@ import pytest
 
 from coloc_fg import geometry as geo
 from coloc_fg.metrics import estimate_latency
+from coloc_fg.mocap import PLACEHOLDER_POSITION_UNITY, is_placeholder
 from coloc_fg.sim import PLACEHOLDER_POSE, MocapModel, SimConfig, simulate
-from coloc_fg.sim.mocap import PLACEHOLDER_POSITION_UNITY, is_placeholder
 
 
 def _user(seed=0, duration=600.0, scenario="patrol", **model):

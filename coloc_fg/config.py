@@ -1,0 +1,362 @@
+"""Experiment configuration: frozen dataclasses, validated once when loaded.
+
+Only this module touches YAML. Unknown keys, wrong types and out-of-range values are a
+:class:`~coloc_fg.errors.ConfigError` naming the key path (``scenarios[1].runs``) and what was
+expected. ``--set key.path=value`` overrides one value (the value is read as YAML, so
+``--set seeds=[0,1,2]`` and ``--set scenarios.0.runs=1`` work).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import types
+import typing
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Literal, TypeVar
+
+from .errors import ConfigError
+from .sharing import Network
+from .sim.headset import HeadsetModel
+from .sim.mocap import MocapModel
+from .sim.motion import WalkParams
+
+T = TypeVar("T")
+
+
+# --- generic conversion -------------------------------------------------------------------
+
+
+def _type_name(tp: Any) -> str:
+    return getattr(tp, "__name__", None) or str(tp).replace("typing.", "")
+
+
+def _convert(value: Any, tp: Any, path: str) -> Any:
+    origin = typing.get_origin(tp)
+    args = typing.get_args(tp)
+    if tp is Any:
+        return value
+    if origin in (typing.Union, types.UnionType):
+        if value is None and type(None) in args:
+            return None
+        errors = []
+        for arg in (a for a in args if a is not type(None)):
+            try:
+                return _convert(value, arg, path)
+            except ConfigError as exc:
+                errors.append(str(exc))
+        raise ConfigError(errors[0] if len(errors) == 1 else
+                          f"{path}: expected {_type_name(tp)}, got {value!r}")
+    if origin is Literal:
+        if value not in args:
+            raise ConfigError(f"{path}: expected one of {', '.join(map(repr, args))}, "
+                              f"got {value!r}")
+        return value
+    if dataclasses.is_dataclass(tp):
+        return build_dataclass(tp, value, path)  # type: ignore[arg-type]
+    if tp is bool:
+        if not isinstance(value, bool):
+            raise ConfigError(f"{path}: expected true or false, got {value!r}")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{path}: expected an integer, got {value!r}")
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{path}: expected a number, got {value!r}")
+        if not math.isfinite(value):
+            raise ConfigError(f"{path}: expected a finite number, got {value!r}")
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{path}: expected a string, got {value!r}")
+        return value
+    if origin in (list, tuple, Sequence):
+        if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
+            raise ConfigError(f"{path}: expected a list, got {value!r}")
+        if origin is tuple and args and args[-1] is not Ellipsis:
+            if len(value) != len(args):
+                raise ConfigError(f"{path}: expected a list of {len(args)} values, got "
+                                  f"{len(value)}")
+            return tuple(_convert(v, a, f"{path}[{i}]")
+                         for i, (v, a) in enumerate(zip(value, args, strict=True)))
+        item = args[0] if args else Any
+        items = [_convert(v, item, f"{path}[{i}]") for i, v in enumerate(value)]
+        return tuple(items) if origin is tuple else items
+    if origin in (dict, Mapping):
+        if not isinstance(value, Mapping):
+            raise ConfigError(f"{path}: expected a mapping, got {value!r}")
+        return dict(value)
+    raise ConfigError(f"{path}: cannot check values of type {_type_name(tp)}")
+
+
+def build_dataclass(cls: type[T], data: Any, path: str = "") -> T:
+    """An instance of dataclass ``cls`` from a mapping, every value checked."""
+    if data is None:
+        data = {}
+    if not isinstance(data, Mapping):
+        raise ConfigError(f"{path or 'config'}: expected a mapping, got {data!r}")
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}  # type: ignore[arg-type]
+    prefix = f"{path}." if path else ""
+    unknown = [k for k in data if k not in fields]
+    if unknown:
+        raise ConfigError(f"{prefix}{unknown[0]}: unknown key; expected one of "
+                          f"{', '.join(sorted(fields))}")
+    kwargs = {name: _convert(value, hints[name], f"{prefix}{name}")
+              for name, value in data.items()}
+    try:
+        return cls(**kwargs)
+    except (ConfigError, ValueError) as exc:
+        raise ConfigError(f"{path}: {exc}" if path else str(exc)) from None
+
+
+def to_plain(obj: Any) -> Any:
+    """Dataclasses, tuples and numpy scalars as plain YAML-able values."""
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: to_plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
+    if isinstance(obj, (list, tuple)):
+        return [to_plain(v) for v in obj]
+    if isinstance(obj, dict):
+        return {k: to_plain(v) for k, v in obj.items()}
+    if hasattr(obj, "item") and callable(obj.item):
+        return obj.item()
+    return obj
+
+
+# --- the experiment schema ----------------------------------------------------------------
+
+Motion = Literal["line", "patrol", "circle", "multi_user"]
+
+
+@dataclass(frozen=True)
+class ScenarioSpec:
+    """One scenario of an experiment: a motion, run ``runs`` times per seed."""
+
+    name: str
+    motion: Motion | None = None  #: default: the name
+    runs: int = 1
+    repetitions: int = 10  #: single-user: repetitions of the motion in one run
+    users: int = 2  #: multi_user: number of users
+    cycles: int = 4  #: multi_user: fist-bump cycles per run
+    duration_s: float | None = None  #: cut (or extend) the run to this length
+
+    def __post_init__(self) -> None:
+        if self.motion is None:
+            if self.name not in typing.get_args(Motion):
+                raise ValueError(f"scenario {self.name!r} needs a motion (one of "
+                                 f"{', '.join(typing.get_args(Motion))})")
+            object.__setattr__(self, "motion", self.name)
+        for key in ("runs", "repetitions", "users", "cycles"):
+            if getattr(self, key) < 1:
+                raise ValueError(f"{key} must be >= 1, got {getattr(self, key)}")
+        if self.duration_s is not None and not self.duration_s > 10.0:
+            raise ValueError(f"duration_s must be > 10 s, got {self.duration_s}")
+
+
+@dataclass(frozen=True)
+class StrategySpec:
+    name: str  #: a registered strategy
+    label: str | None = None  #: column name in the outputs (default: the name)
+    params: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def column(self) -> str:
+        return self.label or self.name
+
+
+@dataclass(frozen=True)
+class CalibrationSpec:
+    """How each user's ``body_T_eye`` and clock offset are obtained before the session."""
+
+    method: str = "paper"  #: a calibration method, or ``truth`` to use the simulator's
+    duration_s: float = 60.0  #: length of the simulated calibration recording
+    compare: list[str] = field(default_factory=lambda: [
+        "paper", "shah", "li", "tsai", "park", "horaud", "andreff", "daniilidis"])
+
+    def __post_init__(self) -> None:
+        from .calibration import CALIBRATION_METHODS
+
+        for m in [self.method, *self.compare]:
+            if m not in (*CALIBRATION_METHODS, "truth"):
+                raise ValueError(f"unknown calibration method {m!r}; known: truth, "
+                                 f"{', '.join(CALIBRATION_METHODS)}")
+        if not self.duration_s >= 10.0:
+            raise ValueError(f"duration_s must be >= 10 s, got {self.duration_s}")
+
+
+@dataclass(frozen=True)
+class SessionSpec:
+    loss_timeout_s: float = 0.5  #: an input lost longer than this sends the session to ERROR
+
+    def __post_init__(self) -> None:
+        if not self.loss_timeout_s > 0:
+            raise ValueError(f"loss_timeout_s must be > 0, got {self.loss_timeout_s}")
+
+
+@dataclass(frozen=True)
+class MetricsSpec:
+    perceptible_translation_m: float = 0.01  #: a per-frame step above this is a jump [m]
+    perceptible_rotation_deg: float = 1.0  #: ... or above this [deg]
+    jitter_cutoff_hz: float = 10.0  #: jitter = RMS of the displayed position above this
+
+
+def _guided_walk() -> WalkParams:
+    """Walking along the paper's guided circuit in VR: careful, slower than in the street."""
+    return WalkParams(speed_mps=0.6, sidestep_speed_mps=0.4)
+
+
+def _lab_headset() -> HeadsetModel:
+    """A Quest 2 in a well-lit lab: relocalisations rarer than the simulator's default."""
+    return HeadsetModel(reloc_per_min=0.05)
+
+
+def _paper_scenarios() -> list[ScenarioSpec]:
+    return [ScenarioSpec("line"), ScenarioSpec("patrol"), ScenarioSpec("circle"),
+            ScenarioSpec("multi_user", runs=3)]
+
+
+def _paper_strategies() -> list[StrategySpec]:
+    return [StrategySpec("one_time"), StrategySpec("continuous"), StrategySpec("threshold")]
+
+
+@dataclass(frozen=True)
+class ExperimentConfig:
+    """An experiment: scenarios x seeds x strategies, on the simulator.
+
+    The defaults are the paper's protocol (``configs/paper.yaml`` with one seed): its four
+    scenarios, the three strategies of the paper's comparison, guided walking at 0.6 m/s and a
+    lab-grade headset (see ``_guided_walk``, ``_lab_headset``); every other value is the
+    simulator's default.
+    """
+
+    experiment: str = "paper"
+    seeds: list[int] = field(default_factory=lambda: [0])
+    rate_hz: float = 100.0
+    scenarios: list[ScenarioSpec] = field(default_factory=_paper_scenarios)
+    strategies: list[StrategySpec] = field(default_factory=_paper_strategies)
+    headset: HeadsetModel = field(default_factory=_lab_headset)
+    mocap: MocapModel = field(default_factory=MocapModel)
+    walk: WalkParams = field(default_factory=_guided_walk)
+    calibration: CalibrationSpec = field(default_factory=CalibrationSpec)
+    session: SessionSpec = field(default_factory=SessionSpec)
+    network: Network = field(default_factory=Network)
+    metrics: MetricsSpec = field(default_factory=MetricsSpec)
+    figures: bool = True  #: write top-down trajectory figures (PNG)
+
+    def __post_init__(self) -> None:
+        if not self.seeds:
+            raise ValueError("seeds must list at least one seed")
+        if not self.scenarios or not self.strategies:
+            raise ValueError("scenarios and strategies must not be empty")
+        if not 60.0 <= self.rate_hz <= 120.0:
+            raise ValueError(f"rate_hz must be in [60, 120] Hz, got {self.rate_hz}")
+        columns = [s.column for s in self.strategies]
+        if len(set(columns)) != len(columns):
+            raise ValueError(f"strategy labels must be unique, got {columns}")
+        names = [s.name for s in self.scenarios]
+        if len(set(names)) != len(names):
+            raise ValueError(f"scenario names must be unique, got {names}")
+        from .strategies import registry
+
+        resolved = []
+        for i, s in enumerate(self.strategies):
+            if s.name not in registry:
+                raise ValueError(f"strategies[{i}].name: unknown strategy {s.name!r}; "
+                                 f"known: {', '.join(registry.names())}")
+            params = build_dataclass(registry.get(s.name).Params, s.params,
+                                     f"strategies[{i}].params")
+            resolved.append(StrategySpec(s.name, s.label, to_plain(params)))
+        object.__setattr__(self, "strategies", resolved)
+
+
+# --- loading ------------------------------------------------------------------------------
+
+
+def _parse_override(text: str) -> tuple[list[str], Any]:
+    import yaml
+
+    key, sep, raw = text.partition("=")
+    if not sep or not key.strip():
+        raise ConfigError(f"--set {text!r}: expected key.path=value")
+    try:
+        value = yaml.safe_load(raw)
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"--set {text!r}: the value is not valid YAML ({exc})") from None
+    return key.strip().split("."), value
+
+
+def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str, Any]:
+    """``data`` with each ``key.path=value`` set (numeric parts index lists)."""
+    for text in overrides:
+        parts, value = _parse_override(text)
+        node: Any = data
+        for depth, part in enumerate(parts):
+            last = depth == len(parts) - 1
+            where = ".".join(parts[: depth + 1])
+            if isinstance(node, list):
+                if not part.isdigit() or int(part) >= len(node):
+                    raise ConfigError(f"--set {text!r}: {where}: expected a list index below "
+                                      f"{len(node)}")
+                idx = int(part)
+                if last:
+                    node[idx] = value
+                else:
+                    node = node[idx]
+            elif isinstance(node, dict):
+                if last:
+                    node[part] = value
+                else:
+                    if not isinstance(node.get(part), (dict, list)):
+                        node[part] = {}
+                    node = node[part]
+            else:
+                raise ConfigError(f"--set {text!r}: {where}: cannot set inside {node!r}")
+    return data
+
+
+def load_config(path: str | Path | None, overrides: Sequence[str] = ()) -> ExperimentConfig:
+    """Read a YAML experiment file (or the built-in defaults for None), apply overrides,
+    validate. Errors name the file and the key path."""
+    import yaml
+
+    data: Any = {}
+    where = "built-in defaults"
+    if path is not None:
+        p = Path(path)
+        where = str(p)
+        try:
+            text = p.read_text(encoding="utf-8")
+        except FileNotFoundError:
+            raise ConfigError(f"{p}: no such file") from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ConfigError(f"{p}: cannot be read ({exc})") from None
+        try:
+            data = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            line = f":{mark.line + 1}" if mark is not None else ""
+            problem = getattr(exc, "problem", None) or str(exc)
+            raise ConfigError(f"{p}{line}: not valid YAML ({problem})") from None
+        if data is None:
+            data = {}
+        if not isinstance(data, dict):
+            raise ConfigError(f"{p}: expected a mapping of settings at the top level")
+    try:
+        config = build_dataclass(ExperimentConfig, data)
+        if not overrides:
+            return config
+        # overrides act on the resolved config, so list indices reach defaults too
+        return build_dataclass(ExperimentConfig, apply_overrides(to_plain(config), overrides))
+    except ConfigError as exc:
+        raise ConfigError(f"{where}: {exc}") from None
+
+
+def dump_config(config: ExperimentConfig) -> str:
+    """The fully resolved config as YAML (every default filled in)."""
+    import yaml
+
+    return yaml.safe_dump(to_plain(config), sort_keys=False)

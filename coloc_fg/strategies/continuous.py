@@ -1,0 +1,19 @@
+"""``continuous``: external tracking drives the pose every frame (Holojam-style).
+
+Whenever a new mocap sample has arrived, the origin is re-aligned so the camera sits on that
+sample's eye pose: what is displayed is the mocap pose, late by the transport latency and
+carrying its noise; between samples the headset's own motion is added.
+"""
+
+from __future__ import annotations
+
+from . import Frame, StepResult, Strategy
+
+
+class Continuous(Strategy):
+    name = "continuous"
+
+    def step(self, frame: Frame, world_T_origin) -> StepResult:
+        if len(frame.new_samples) == 0 or frame.latest_world_T_eye is None:
+            return StepResult(world_T_origin)
+        return StepResult(self.align(frame))

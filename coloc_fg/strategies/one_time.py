@@ -1,0 +1,14 @@
+"""``one_time``: align once when tracking starts, then rely on the headset alone."""
+
+from __future__ import annotations
+
+from . import Frame, StepResult, Strategy
+
+
+class OneTime(Strategy):
+    """Align once on entering TRACK (again only if tracking restarts after ERROR)."""
+
+    name = "one_time"
+
+    def step(self, frame: Frame, world_T_origin) -> StepResult:
+        return StepResult(world_T_origin)

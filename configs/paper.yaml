@@ -1,0 +1,32 @@
+# The paper's evaluation protocol in simulation, every strategy side by side.
+#   coloc-fg run configs/paper.yaml --out results/paper
+# Values not given here are the built-in defaults (see results/paper/config.resolved.yaml).
+experiment: paper
+seeds: [0, 1, 2]
+rate_hz: 100            # Unity FixedUpdate, as the paper logged
+
+scenarios:
+  - {name: line, repetitions: 10}     # 10 continuous repetitions, no restart between
+  - {name: patrol, repetitions: 10}
+  - {name: circle, repetitions: 10}
+  - {name: multi_user, users: 2, cycles: 4, runs: 3}   # 3 runs of 4 fist-bump cycles
+
+strategies:
+  - {name: one_time}
+  - {name: continuous}
+  - name: threshold                   # the paper's baseline, as published: 10 cm
+    params: {threshold_m: 0.10, compare_raw_body: false}
+
+walk:
+  speed_mps: 0.6          # careful walking along a guided circuit in VR
+  sidestep_speed_mps: 0.4 # the circle: walking sideways facing the centre
+
+headset:
+  reloc_per_min: 0.05     # a Quest 2 in a well-lit lab rarely loses tracking
+
+mocap:
+  latency_ms: 70.0        # the paper's cross-correlation estimate (7 frames at 100 Hz)
+
+calibration:
+  method: paper           # the paper's Umeyama + least-squares refinement
+  duration_s: 60.0

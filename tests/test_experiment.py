@@ -1,0 +1,81 @@
+"""A small experiment end to end: results.csv, resolved config, figures, the CLI."""
+
+import csv
+import subprocess
+import sys
+
+import pytest
+
+from coloc_fg.cli import main
+from coloc_fg.config import load_config
+from coloc_fg.experiment import COLUMNS, run_experiment
+
+SMALL = ["seeds=[0]", "calibration.compare=[paper]", "calibration.duration_s=30",
+         "scenarios=[{name: patrol, repetitions: 1}, {name: multi_user, cycles: 1}]"]
+
+SINGLE = {"ate_rmse", "ate_rmse_paper", "latency_estimate", "display_latency",
+          "max_step_translation", "max_step_rotation", "jumps", "jitter", "corrections",
+          "error_frames"}
+
+
+@pytest.fixture(scope="module")
+def rows():
+    return run_experiment(load_config(None, SMALL))
+
+
+def test_every_user_and_strategy_has_every_metric(rows):
+    by = {}
+    for r in rows:
+        by.setdefault((r.scenario, r.user, r.strategy), set()).add(r.metric)
+    for strategy in ("one_time", "continuous", "threshold"):
+        assert SINGLE <= by[("patrol", "user1", strategy)]
+        for user in ("user1", "user2"):
+            assert SINGLE | {"fistbump_hand_error", "remote_head_error"} \
+                <= by[("multi_user", user, strategy)]
+    for user in ("user1", "user2"):
+        assert {"calib_translation_error", "calib_rotation_error", "clock_offset_error"} \
+            <= by[("multi_user", user, "calibration/paper")]
+
+
+def test_strategies_differ_as_they_should(rows):
+    def val(metric, strategy, scenario="patrol"):
+        return next(r.value for r in rows if r.metric == metric and r.strategy == strategy
+                    and r.scenario == scenario and r.user == "user1")
+
+    assert val("display_latency", "continuous") > 60.0
+    assert abs(val("display_latency", "threshold")) < 10.0
+    assert val("corrections", "one_time") == 0
+    assert val("ate_rmse_paper", "continuous") < val("ate_rmse_paper", "one_time")
+    assert val("calib_translation_error", "calibration/paper") < 0.01
+
+
+def test_cli_run_writes_outputs_and_keeps_existing_results(tmp_path):
+    out = tmp_path / "res"
+    args = ["run", "--out", str(out), "--quiet"] + [a for s in SMALL for a in ("--set", s)]
+    proc = subprocess.run([sys.executable, "-m", "coloc_fg.cli", *args], capture_output=True,
+                          text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert "ATE RMSE vs mocap as received" in proc.stdout
+    assert "one_time" in proc.stdout and "threshold" in proc.stdout
+    with (out / "results.csv").open() as f:
+        reader = csv.reader(f)
+        assert tuple(next(reader)) == COLUMNS
+        body = list(reader)
+    assert len(body) > 50 and all(len(r) == len(COLUMNS) for r in body)
+    assert (out / "config.resolved.yaml").read_text().startswith("experiment: paper")
+    assert (out / "figures" / "patrol.png").stat().st_size > 10_000
+    assert (out / "figures" / "multi_user.png").exists()
+    before = (out / "results.csv").read_bytes()
+    # a second run into the same folder is refused and loses nothing
+    assert main(args) == 2
+    assert (out / "results.csv").read_bytes() == before
+
+
+def test_bad_config_is_one_line_and_status_2(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("scenarios:\n  - {name: line, runs: 0}\n")
+    proc = subprocess.run([sys.executable, "-m", "coloc_fg.cli", "run", str(bad), "--out",
+                           str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == f"coloc-fg: error: {bad}: scenarios[0]: runs must be >= 1, got 0"
+    assert not (tmp_path / "o").exists()
