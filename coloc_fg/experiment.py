@@ -276,8 +276,12 @@ def mean_table(rows: list[Row], metric: str, strategies: list[str]
         if key not in order:
             order.append(key)
         cells.setdefault((key, r.strategy), []).append(r.value)
-    return [(key, {s: float(np.nanmean(cells[(key, s)])) for s in strategies
-                   if (key, s) in cells}) for key in order]
+    def mean(values: list[float]) -> float:
+        finite = [v for v in values if np.isfinite(v)]
+        return float(np.mean(finite)) if finite else float("nan")
+
+    return [(key, {s: mean(cells[(key, s)]) for s in strategies if (key, s) in cells})
+            for key in order]
 
 
 TABLES = (

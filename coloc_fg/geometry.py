@@ -341,3 +341,9 @@ def qtm_yup_to_internal(position_mm: ArrayLike, quat_xyzw: ArrayLike) -> FloatAr
     """QTM with a Y-up axis setup (mm) to internal poses (m)."""
     poses = from_pos_quat_xyzw(position_mm, quat_xyzw)
     return _change_basis(poses, QTM_YUP_TO_INTERNAL, scale=1.0 / 1000.0)
+
+
+def yup_to_internal(poses: ArrayLike, scale: float = 1.0) -> FloatArray:
+    """Poses in a right-handed Y-up frame (QTM's or OptiTrack's Y-up setup: x right, y up,
+    z towards the viewer) to internal Z-up ones: a cyclic permutation of the axes."""
+    return _change_basis(np.asarray(poses, dtype=float), QTM_YUP_TO_INTERNAL, scale)

@@ -336,7 +336,8 @@ def estimate_latency(
             f"{reference.name} and {delayed.name} overlap for {max(t1 - t0, 0):.3f} s; "
             f"latency estimation up to {max_lag_s} s needs at least {4 * max_lag_s + 2:.3f} s"
         )
-    grid = np.arange(t0, t1, frame_s)
+    grid = t0 + np.arange(int(np.floor((t1 - t0) / frame_s))) * frame_s
+    grid = grid[grid <= t1]  # rounding must not step past the common span
     a, ok_a = _latency_signal(ref, grid, signal, cutoff_hz, max_gap_s)
     b, ok_b = _latency_signal(dly, grid, signal, cutoff_hz, max_gap_s)
     inner = np.zeros(len(grid), dtype=bool)

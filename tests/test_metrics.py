@@ -193,3 +193,11 @@ def test_latency_from_velocities_of_the_same_point():
     offset = truth.premultiply(geo.pose_from_xyz_yaw([0.3, -0.2, 0.05], 0.01), "world")
     res = estimate_latency(truth, offset.shifted(0.062), signal="velocity")
     assert res.lag_frames == 6 and res.latency_s == pytest.approx(0.062, abs=2e-4)
+
+
+def test_latency_grid_never_steps_past_the_common_span():
+    """Spans whose length is not a multiple of the frame (regression: 1.08..319.36 s)."""
+    t = np.round(np.arange(108, 31937) * 0.01, 2)
+    truth = random_trajectory(11, n=len(t)).replace(stamps=t)
+    res = estimate_latency(truth, truth.shifted(0.05), signal="velocity")
+    assert res.latency_s == pytest.approx(0.05, abs=5e-4)

@@ -30,14 +30,38 @@ class Writer(Protocol):
 readers: Registry[Reader] = Registry("trajectory format", "coloc_fg.readers")
 writers: Registry[Writer] = Registry("trajectory writer format", "coloc_fg.writers")
 
-readers.add_path("tum", "coloc_fg.io.tum:read_tum")
-readers.add_path("euroc", "coloc_fg.io.euroc:read_euroc")
+for _name, _path in {
+    "tum": "coloc_fg.io.tum:read_tum",
+    "euroc": "coloc_fg.io.euroc:read_euroc",
+    "biglog": "coloc_fg.io.biglog:read_biglog_trajectory",
+    "quest-raw": "coloc_fg.io.quest_raw:read_quest_raw",
+    "optitrack-csv": "coloc_fg.io.header_csv:read_optitrack_csv",
+    "unity-csv": "coloc_fg.io.header_csv:read_unity_csv",
+    "qtm-tsv": "coloc_fg.io.qtm_tsv:read_qtm_tsv",
+    "rosbag": "coloc_fg.io.rosbag:read_rosbag",
+}.items():
+    readers.add_path(_name, _path)
 writers.add_path("tum", "coloc_fg.io.tum:write_tum")
+writers.add_path("biglog", "coloc_fg.io.biglog:write_biglog_trajectory")
 
 
 def read_trajectory(path: str | Path, fmt: str, **options: Any) -> Trajectory:
-    """Read ``path`` with the reader registered as ``fmt``."""
-    return readers.get(fmt)(path, **options)
+    """Read ``path`` with the reader registered as ``fmt``.
+
+    ``fmt`` may carry a selector after a colon: the stream, body or topic to read, as in
+    ``biglog:mocap``, ``qtm-tsv:Head``, ``rosbag:/my_ur5e/endeffpos``, ``rosbag:/tf#tool0``.
+    """
+    import inspect
+
+    from ..errors import FormatError
+
+    name, sep, selector = fmt.partition(":")
+    reader = readers.get(name)
+    if sep:
+        if "selector" not in inspect.signature(reader).parameters:
+            raise FormatError(path, f"format {name!r} takes no ':' selector (got {fmt!r})")
+        options["selector"] = selector
+    return reader(path, **options)
 
 
 def write_trajectory(path: str | Path, trajectory: Trajectory, fmt: str, **options: Any) -> None:
