@@ -185,6 +185,53 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_replay(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "replay",
+        help="serve recordings over the QTM real-time protocol (a QTM emulator)",
+        description="Replay recordings as 6D bodies of a QTM real-time server (protocol 1.25, "
+        "little-endian): labs rehearse without the hardware. Runs until interrupted.",
+    )
+    p.add_argument("recording", nargs="+", help="recording file(s), one body each")
+    p.add_argument("--format", required=True, help="reader format, e.g. tum, qtm-tsv:Head")
+    p.add_argument("--body", action="append", help="body name per recording (default: the "
+                   "trajectory's child frame)")
+    p.add_argument("--port", type=int, default=22223, help="TCP port (default 22223; 0: any)")
+    p.add_argument("--host", default="127.0.0.1", help="address to listen on")
+    p.add_argument("--speed", type=float, default=1.0,
+                   help="1 real time, 2 twice as fast, 0 as fast as possible")
+    p.add_argument("--rate-hz", type=float, help="frame rate (default: the recording's)")
+    p.set_defaults(func=_cmd_replay)
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    import asyncio
+
+    from .errors import ConfigError
+    from .io import read_trajectory
+    from .io.qtm_rt import QtmEmulator
+
+    trajs = [read_trajectory(path, args.format) for path in args.recording]
+    names = args.body or [t.child for t in trajs]
+    if len(names) != len(trajs) or len(set(names)) != len(names):
+        raise ConfigError(f"--body: give one distinct name per recording ({len(trajs)}), got "
+                          f"{names}")
+    emu = QtmEmulator(dict(zip(names, trajs, strict=True)), rate_hz=args.rate_hz,
+                      speed=args.speed, host=args.host, port=args.port)
+
+    async def serve() -> None:
+        host, port = await emu.start()
+        print(f"replaying {len(emu.stamps)} frames of {', '.join(names)} at "
+              f"{emu.rate:.1f} Hz on {host}:{port} (QTM RT 1.25)", flush=True)
+        await emu.serve_forever()
+
+    try:
+        asyncio.run(serve())
+    except OSError as exc:
+        raise ConfigError(f"--port {args.port}: cannot listen ({exc.strerror})") from None
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="coloc-fg",
@@ -197,6 +244,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run(sub)
     _add_simulate(sub)
     _add_eval(sub)
+    _add_replay(sub)
     return parser
 
 
