@@ -204,6 +204,45 @@ class MetricsSpec:
     jitter_cutoff_hz: float = 10.0  #: jitter = RMS of the displayed position above this
 
 
+@dataclass(frozen=True)
+class FileSpec:
+    """A recorded file: its path (relative to the config file) and reader format."""
+
+    path: str
+    format: str
+    options: dict[str, Any] = field(default_factory=dict)  #: extra reader arguments
+
+
+@dataclass(frozen=True)
+class RecordingSpec:
+    """One user's recorded session: what the headset tracked and what the mocap saw.
+
+    The mocap file gives capture stamps; arrival stamps come from ``mocap_arrival`` (the same
+    stream stamped when it was received, e.g. a bag's record time) or are capture +
+    ``latency_ms``. ``calibration_headset``/``calibration_mocap`` name a separate calibration
+    recording of the same rig; without them the session's own data is calibrated.
+    """
+
+    name: str
+    headset: FileSpec
+    mocap: FileSpec
+    mocap_arrival: FileSpec | None = None
+    latency_ms: float = 0.0
+    calibration_headset: FileSpec | None = None
+    calibration_mocap: FileSpec | None = None
+
+    def __post_init__(self) -> None:
+        if (self.calibration_headset is None) != (self.calibration_mocap is None):
+            raise ValueError("give both calibration_headset and calibration_mocap, or neither")
+        if self.latency_ms < 0:
+            raise ValueError(f"latency_ms must be >= 0, got {self.latency_ms}")
+
+    def files(self) -> dict[str, FileSpec]:
+        keys = ("headset", "mocap", "mocap_arrival", "calibration_headset",
+                "calibration_mocap")
+        return {k: getattr(self, k) for k in keys if getattr(self, k) is not None}
+
+
 def _guided_walk() -> WalkParams:
     """Walking along the paper's guided circuit in VR: careful, slower than in the street."""
     return WalkParams(speed_mps=0.6, sidestep_speed_mps=0.4)
@@ -246,12 +285,13 @@ class ExperimentConfig:
     network: Network = field(default_factory=Network)
     metrics: MetricsSpec = field(default_factory=MetricsSpec)
     figures: bool = True  #: write top-down trajectory figures (PNG)
+    recordings: list[RecordingSpec] = field(default_factory=list)  #: real data to evaluate
 
     def __post_init__(self) -> None:
         if not self.seeds:
             raise ValueError("seeds must list at least one seed")
-        if not self.scenarios or not self.strategies:
-            raise ValueError("scenarios and strategies must not be empty")
+        if not (self.scenarios or self.recordings) or not self.strategies:
+            raise ValueError("strategies, and scenarios or recordings, must not be empty")
         if not 60.0 <= self.rate_hz <= 120.0:
             raise ValueError(f"rate_hz must be in [60, 120] Hz, got {self.rate_hz}")
         columns = [s.column for s in self.strategies]
@@ -347,12 +387,31 @@ def load_config(path: str | Path | None, overrides: Sequence[str] = ()) -> Exper
             raise ConfigError(f"{p}: expected a mapping of settings at the top level")
     try:
         config = build_dataclass(ExperimentConfig, data)
-        if not overrides:
-            return config
-        # overrides act on the resolved config, so list indices reach defaults too
-        return build_dataclass(ExperimentConfig, apply_overrides(to_plain(config), overrides))
+        if overrides:
+            # overrides act on the resolved config, so list indices reach defaults too
+            config = build_dataclass(ExperimentConfig,
+                                     apply_overrides(to_plain(config), overrides))
+        base = Path(path).resolve().parent if path is not None else Path.cwd()
+        return _resolve_paths(config, base)
     except ConfigError as exc:
         raise ConfigError(f"{where}: {exc}") from None
+
+
+def _resolve_paths(config: ExperimentConfig, base: Path) -> ExperimentConfig:
+    """Recording paths made absolute (relative ones are relative to the config file)."""
+    if not config.recordings:
+        return config
+    resolved = []
+    for i, rec in enumerate(config.recordings):
+        changes = {}
+        for key, spec in rec.files().items():
+            p = Path(spec.path)
+            p = p if p.is_absolute() else (base / p).resolve()
+            if not p.exists():
+                raise ConfigError(f"recordings[{i}].{key}.path: no such file: {p}")
+            changes[key] = dataclasses.replace(spec, path=str(p))
+        resolved.append(dataclasses.replace(rec, **changes))
+    return dataclasses.replace(config, recordings=resolved)
 
 
 def dump_config(config: ExperimentConfig) -> str:

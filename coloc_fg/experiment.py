@@ -42,7 +42,7 @@ from .metrics import correction_steps, estimate_latency, jitter, relative_vector
 from .session import SessionResult, State, run_session
 from .sharing import receive_indices, render_remote
 from .sim import SimConfig, simulate
-from .sim.scenario import CALIBRATION, Scenario, SimUser
+from .sim.scenario import CALIBRATION, Scenario
 from .strategies import make_strategy
 from .trajectory import Trajectory
 
@@ -84,15 +84,15 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(np.square(x)))) if len(x) else float("nan")
 
 
-def session_metrics(res: SessionResult, user: SimUser, cfg: ExperimentConfig
-                    ) -> dict[str, tuple[float, str]]:
-    """The single-user metrics of one session."""
+def session_metrics(res: SessionResult, world_T_eye: Trajectory, cfg: ExperimentConfig,
+                    name: str = "user") -> dict[str, tuple[float, str]]:
+    """The single-user metrics of one session against the true eye (same stamps)."""
     act = res.active
     if act.sum() < 10:
-        raise ColocError(f"{user.name}: the session never reached TRACK "
+        raise ColocError(f"{name}: the session never reached TRACK "
                          f"(events: {[e.target for e in res.events]})")
     shown = res.displayed[act]
-    truth = user.truth.world_T_eye[act]
+    truth = world_T_eye[act]
     err = np.linalg.norm(shown.positions - truth.positions, axis=1)
     rec = res.received_world_T_eye[act]
     ok = np.isfinite(rec[:, 0, 3])
@@ -222,7 +222,8 @@ def run_one(cfg: ExperimentConfig, spec: ScenarioSpec, seed: int, run: int
                               strategy, body_T_eye, clock_offset,
                               cfg.session.loss_timeout_s)
             per_user.append(res)
-            for metric, (value, unit) in session_metrics(res, user, cfg).items():
+            for metric, (value, unit) in session_metrics(res, user.truth.world_T_eye, cfg,
+                                                         user.name).items():
                 rows.append(Row(cfg.experiment, spec.name, run_id, user.name, sspec.column,
                                 metric, value, unit))
         sessions[sspec.column] = per_user
@@ -244,6 +245,63 @@ def run_experiment(cfg: ExperimentConfig,
         rows.extend(new_rows)
         if on_run:
             on_run(output)
+    for rec in cfg.recordings:
+        rows.extend(run_recording(cfg, rec))
+    return rows
+
+
+def _read(spec) -> Trajectory:
+    from .io import read_trajectory
+
+    return read_trajectory(spec.path, spec.format, **spec.options)
+
+
+def run_recording(cfg: ExperimentConfig, rec) -> list[Row]:
+    """Every strategy on one recorded session (see :class:`~coloc_fg.config.RecordingSpec`).
+
+    The calibration (``calibration.method``, on the calibration recording if given) yields
+    ``body_T_eye`` and the clock offset; the reference eye, for ``ate_rmse``, is the mocap
+    body at the headset's instants (clock offset applied) carrying that offset.
+    """
+    from .mocap import MocapStream
+
+    headset = _read(rec.headset).replace(parent="track", child="eye")
+    mocap = _read(rec.mocap)
+    if rec.mocap_arrival is not None:
+        arrival_traj = _read(rec.mocap_arrival)
+        if len(arrival_traj) != len(mocap):
+            raise ColocError(f"recording {rec.name}: mocap_arrival has {len(arrival_traj)} "
+                             f"samples, mocap {len(mocap)}; they must be the same stream")
+        arrival_mocap_clock = arrival_traj.stamps
+    else:
+        arrival_mocap_clock = mocap.stamps + rec.latency_ms / 1000.0
+    method = cfg.calibration.method if cfg.calibration.method != "truth" else "paper"
+    if rec.calibration_headset is not None:
+        cal = calibrate(_read(rec.calibration_headset), _read(rec.calibration_mocap), method)
+    else:
+        cal = calibrate(headset, mocap, method)
+    rows = [Row(cfg.experiment, rec.name, 0, "user1", f"calibration/{method}", metric, value,
+                unit) for metric, value, unit in (
+        ("clock_offset", 1000 * cal.clock_offset_s, "ms"),
+        ("calib_residual", cal.residual_rmse_m, "m"))]
+    n = len(mocap)
+    arrival = np.maximum.accumulate(arrival_mocap_clock - cal.clock_offset_s)
+    stream = MocapStream(mocap.child, mocap.stamps, arrival, mocap.poses, np.ones(n, bool),
+                         np.zeros(n, bool), np.zeros(n, bool))
+    # only headset frames the mocap covers (on the headset clock) are evaluated
+    t_mocap = mocap.stamps - cal.clock_offset_s
+    inside = (headset.stamps >= t_mocap[0]) & (headset.stamps <= t_mocap[-1])
+    headset = headset[inside]
+    reference = mocap.shifted(-cal.clock_offset_s).interpolate(headset.stamps) \
+        .compose(cal.body_T_eye, child="eye")
+    tracked = np.ones(len(headset), dtype=bool)
+    for k, sspec in enumerate(cfg.strategies):
+        strategy = make_strategy(sspec.name, sspec.params, f"strategies[{k}].params")
+        res = run_session(headset, tracked, stream, strategy, cal.body_T_eye,
+                          cal.clock_offset_s, cfg.session.loss_timeout_s)
+        for metric, (value, unit) in session_metrics(res, reference, cfg, rec.name).items():
+            rows.append(Row(cfg.experiment, rec.name, 0, "user1", sspec.column, metric, value,
+                            unit))
     return rows
 
 
@@ -313,15 +371,24 @@ def format_tables(rows: list[Row], strategies: list[str]) -> str:
             lines.append("  ".join([key.ljust(width), *(v.rjust(c) for v, c in
                                                        zip(cells, cols, strict=True))]))
         lines.append("")
+    def mean_of(strategy: str, metric: str) -> float | None:
+        vals = [r.value for r in rows if r.strategy == strategy and r.metric == metric]
+        return float(np.mean(vals)) if vals else None
+
     methods = sorted({r.strategy for r in rows if r.strategy.startswith("calibration/")})
     if methods:
-        lines.append("calibration error of body_T_eye (mean over users): translation / rotation")
+        lines.append("calibration (mean over users)")
         for m in methods:
-            t = np.nanmean([r.value for r in rows
-                            if r.strategy == m and r.metric == "calib_translation_error"])
-            rot = np.nanmean([r.value for r in rows
-                              if r.strategy == m and r.metric == "calib_rotation_error"])
-            lines.append(f"  {m.split('/', 1)[1]:<12} {1000 * t:8.2f} mm {rot:8.3f} deg")
+            parts = []
+            t = mean_of(m, "calib_translation_error")
+            if t is not None:
+                parts.append(f"error {1000 * t:.2f} mm / {mean_of(m, 'calib_rotation_error'):.3f}"
+                             " deg")
+            off = mean_of(m, "clock_offset")
+            if off is not None:
+                parts.append(f"clock offset {off:.1f} ms, residual "
+                             f"{1000 * (mean_of(m, 'calib_residual') or 0):.2f} mm")
+            lines.append(f"  {m.split('/', 1)[1]:<12} " + "; ".join(parts))
         lines.append("")
     return "\n".join(lines)
 
