@@ -71,7 +71,7 @@ def test_mismatched_files_give_one_line_and_status_2(tmp_path):
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and "no matching timestamps" in proc.stderr
     proc = _run_cli("eval", str(a), str(b), "--ref-format", "nope")
-    assert proc.returncode == 2 and "known: euroc, tum" in proc.stderr
+    assert proc.returncode == 2 and "known: biglog, euroc, optitrack-csv" in proc.stderr
 
 
 def test_simulate_prints_a_row_per_user(capsys):
