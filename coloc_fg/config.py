@@ -259,7 +259,9 @@ def _paper_scenarios() -> list[ScenarioSpec]:
 
 
 def _paper_strategies() -> list[StrategySpec]:
-    return [StrategySpec("one_time"), StrategySpec("continuous"), StrategySpec("threshold")]
+    return [StrategySpec("one_time"), StrategySpec("continuous"), StrategySpec("threshold"),
+            StrategySpec("smoothed", params={"backend": "gtsam_fixed_lag"}),
+            StrategySpec("smoothed", "smoothed_ekf", {"backend": "filterpy_ekf"})]
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,11 @@ strategies:
   - {name: continuous}
   - name: threshold                   # the paper's baseline, as published: 10 cm
     params: {threshold_m: 0.10, compare_raw_body: false}
+  - name: smoothed                    # bounded corrections toward the factor graph's estimate
+    params: {backend: gtsam_fixed_lag}
+  - name: smoothed
+    label: smoothed_ekf               # the same with the Kalman-filter baseline
+    params: {backend: filterpy_ekf}
 
 walk:
   speed_mps: 0.6          # careful walking along a guided circuit in VR

@@ -110,6 +110,7 @@ registry: Registry[type[Strategy]] = Registry("strategy", "coloc_fg.strategies")
 registry.add_path("one_time", "coloc_fg.strategies.one_time:OneTime")
 registry.add_path("continuous", "coloc_fg.strategies.continuous:Continuous")
 registry.add_path("threshold", "coloc_fg.strategies.threshold:Threshold")
+registry.add_path("smoothed", "coloc_fg.strategies.smoothed:Smoothed")
 
 
 def make_strategy(name: str, params: dict[str, Any] | None = None, key: str = "params"

@@ -1,0 +1,65 @@
+"""``filterpy_ekf``: a Kalman filter on the level alignment (x, y, z, yaw), with filterpy.
+
+The classic baseline: a random-walk state whose process noise is the drift model over the time
+and distance since the previous sample; each mocap sample measures the state directly (the
+yaw innovation wrapped to (-pi, pi]). A measurement more than ``gate_sigma`` standard
+deviations off in any component is rejected (a marker swap); ``jump_after`` rejections in a row
+mean the headset relocalised: the filter restarts from the measurement.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import Backend, Measurement, wrap
+
+
+class FilterpyEkf(Backend):
+    name = "filterpy_ekf"
+
+    def __init__(self, params=None, drift=None):
+        super().__init__(params, drift)
+        from filterpy.kalman import KalmanFilter
+
+        self.kf = KalmanFilter(dim_x=4, dim_z=4)
+        self.kf.F = np.eye(4)
+        self.kf.H = np.eye(4)
+        p = self.params
+        self.R = np.diag([p.meas_pos_m**2] * 3 + [np.radians(p.meas_yaw_deg) ** 2])
+        self.kf.R = self.R.copy()
+        self.t: float | None = None
+        self.suspects = 0
+
+    def _restart(self, m: Measurement) -> None:
+        self.kf.x = np.r_[m.xyz, m.yaw].reshape(4, 1)
+        self.kf.P = self.R.copy()
+        self.t = m.t
+        self.suspects = 0
+
+    def update(self, m: Measurement) -> None:
+        if self.t is None:
+            self._restart(m)
+            return
+        dt = max(m.t - self.t, 0.0)
+        self.kf.Q = np.diag(self.drift.variances(dt, m.distance_m)) + 1e-12 * np.eye(4)
+        self.kf.predict()
+        z = np.r_[m.xyz, self.kf.x[3, 0] + wrap(m.yaw - self.kf.x[3, 0])]
+        s = self.kf.P + self.R
+        y = z - self.kf.x[:, 0]
+        if np.any(np.abs(y) > self.params.gate_sigma * np.sqrt(np.diag(s))):
+            self.suspects += 1
+            self.rejected += 1
+            if self.suspects >= self.params.jump_after:
+                self.jumps.append(m.t)
+                self._restart(m)
+            self.t = m.t
+            return
+        self.suspects = 0
+        self.kf.update(z.reshape(4, 1))
+        self.t = m.t
+
+    def estimate(self):
+        if self.t is None:
+            return None
+        x = self.kf.x[:, 0]
+        return self.pose(x[:3], float(x[3]))

@@ -1,0 +1,132 @@
+"""``gtsam_fixed_lag``: the alignment as a chain of gtsam states in a fixed-lag smoother.
+
+Keyframes every ``keyframe_s`` hold the alignment ``world_T_track`` (a Pose3 kept level: the
+measurements' roll and pitch are zero with tiny sigmas). Consecutive keyframes are linked by
+``BetweenFactorPose3`` (identity) whose noise is the drift model over the time and distance
+between them; each mocap sample is a ``PriorFactorPose3`` on its keyframe with a robust loss
+(Huber or Cauchy, ``robust``). ``gtsam.IncrementalFixedLagSmoother`` keeps ``lag_s`` of
+history, so the cost of an update stays flat however long the session runs. A relocalisation
+(``jump_after`` measurements in a row beyond ``gate_sigma``) breaks the chain: the next
+keyframe starts a new segment without a between factor.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import Backend, Measurement, wrap
+
+
+class GtsamFixedLag(Backend):
+    name = "gtsam_fixed_lag"
+
+    @dataclass(frozen=True)
+    class Params:
+        meas_pos_m: float = 0.002
+        meas_yaw_deg: float = 0.3
+        gate_sigma: float = 5.0
+        jump_after: int = 15
+        keyframe_s: float = 0.1  #: one state per this much time
+        lag_s: float = 2.0  #: history the smoother keeps
+        robust: str = "huber"  #: huber or cauchy
+        level_sigma_deg: float = 0.01  #: how tightly roll and pitch are held at zero
+
+        def __post_init__(self) -> None:
+            if self.robust not in ("huber", "cauchy"):
+                raise ValueError(f"robust must be 'huber' or 'cauchy', got {self.robust!r}")
+            if not 0 < self.keyframe_s <= self.lag_s:
+                raise ValueError("need 0 < keyframe_s <= lag_s")
+
+    def __init__(self, params=None, drift=None):
+        super().__init__(params, drift)
+        import gtsam
+
+        self.g = gtsam
+        p = self.params
+        self.smoother = gtsam.IncrementalFixedLagSmoother(p.lag_s, gtsam.ISAM2Params())
+        lvl = np.radians(p.level_sigma_deg)
+        base = gtsam.noiseModel.Diagonal.Sigmas(np.array(
+            [lvl, lvl, np.radians(p.meas_yaw_deg), p.meas_pos_m, p.meas_pos_m, p.meas_pos_m]))
+        est = (gtsam.noiseModel.mEstimator.Huber.Create(1.345) if p.robust == "huber"
+               else gtsam.noiseModel.mEstimator.Cauchy.Create(1.0))
+        self.meas_noise = gtsam.noiseModel.Robust.Create(est, base)
+        self.key = -1
+        self.key_t = 0.0
+        self.walked = 0.0
+        self.current = None  # (xyz, yaw) of the newest estimate
+        self.pending = gtsam.NonlinearFactorGraph()
+        self.pending_values = gtsam.Values()
+        self.pending_stamps: dict[int, float] = {}
+        self.suspects = 0
+        self.new_segment = True
+        self.sigma_pos = p.meas_pos_m
+        self.sigma_yaw = np.radians(p.meas_yaw_deg)
+
+    def _pose3(self, xyz, yaw):
+        g = self.g
+        return g.Pose3(g.Rot3.Yaw(yaw), g.Point3(*xyz))
+
+    def _new_key(self, m: Measurement, start: bool) -> None:
+        g = self.g
+        prev = self.key
+        self.key += 1
+        guess = (m.xyz, m.yaw) if start or self.current is None else self.current
+        self.pending_values.insert(self.key, self._pose3(*guess))
+        self.pending_stamps[self.key] = m.t
+        if not start and prev >= 0:
+            var = self.drift.variances(max(m.t - self.key_t, 1e-3), self.walked)
+            lvl = np.radians(self.params.level_sigma_deg)
+            sig = np.array([lvl, lvl, np.sqrt(var[3]), *np.sqrt(var[:3])]) + 1e-6
+            self.pending.add(g.BetweenFactorPose3(prev, self.key, g.Pose3(),
+                                                  g.noiseModel.Diagonal.Sigmas(sig)))
+        self.key_t = m.t
+        self.walked = 0.0
+
+    def _flush(self) -> None:
+        if self.pending.size() == 0:
+            return
+        stamps = {k: t for k, t in self.pending_stamps.items()}
+        self.smoother.update(self.pending, self.pending_values, stamps)
+        self.pending = self.g.NonlinearFactorGraph()
+        self.pending_values = self.g.Values()
+        self.pending_stamps = {}
+        pose = self.smoother.calculateEstimatePose3(self.key)
+        self.current = (np.asarray(pose.translation()), float(pose.rotation().yaw()))
+
+    def update(self, m: Measurement) -> None:
+        self.walked += m.distance_m
+        if self.current is not None and not self.new_segment:
+            xyz, yaw = self.current
+            # the drift since the last estimate widens the gate
+            var = self.drift.variances(max(m.t - self.key_t, 0.0), self.walked)
+            sp = np.sqrt(self.sigma_pos**2 + var[:3] + self.params.meas_pos_m**2)
+            sy = np.sqrt(self.sigma_yaw**2 + var[3] + np.radians(self.params.meas_yaw_deg) ** 2)
+            far = np.any(np.abs(m.xyz - xyz) > self.params.gate_sigma * sp) or \
+                abs(wrap(m.yaw - yaw)) > self.params.gate_sigma * sy
+            if far:
+                self.suspects += 1
+                self.rejected += 1
+                if self.suspects < self.params.jump_after:
+                    return
+                self.jumps.append(m.t)
+                self.new_segment = True
+            else:
+                self.suspects = 0
+        start = self.new_segment
+        if start or m.t - self.key_t >= self.params.keyframe_s:
+            self._flush()  # one smoother update per keyframe, with all its samples
+            self._new_key(m, start)
+            self.new_segment = False
+            self.suspects = 0
+        g = self.g
+        self.pending.add(g.PriorFactorPose3(self.key, self._pose3(m.xyz, m.yaw),
+                                            self.meas_noise))
+        if self.current is None or start:
+            self._flush()  # a first estimate at once
+
+    def estimate(self):
+        if self.current is None:
+            return None
+        return self.pose(*self.current)

@@ -1,0 +1,122 @@
+"""``smoothed``: move the applied origin toward a backend's estimate at a bounded rate.
+
+The backend (``filterpy_ekf`` or ``gtsam_fixed_lag``, or any registered one) fuses every mocap
+sample, paired with the headset's pose at the sample's *capture* time, into an estimate of the
+drifting alignment ``world_T_track``; latency therefore does not bias it. At every frame the
+applied origin moves toward that estimate by at most ``max_translation_mps`` and
+``max_rotation_dps`` (per second), so no correction shows as a jump. With ``while_moving``, the
+budget scales with how the user moves or turns, as redirected walking does: up to
+``translation_gain`` of the head's own speed and ``rotation_gain`` of its own turn rate
+(thresholds below detection: Steinicke et al. 2010, translation gains -14 %/+26 %, rotation
+gains -20 %/+49 %), plus the small ``*_rate`` floor when still. A correction larger than
+``snap_m`` (a relocalisation far beyond any gain) is applied at once, as a blink would hide it
+(Langbehn et al. 2018: 4-9 cm, 2-5 degrees).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from .. import geometry as geo
+from . import Frame, SessionContext, StepResult, Strategy
+
+
+class Smoothed(Strategy):
+    name = "smoothed"
+
+    @dataclass(frozen=True)
+    class Params:
+        backend: str = "gtsam_fixed_lag"
+        backend_params: dict[str, Any] = field(default_factory=dict)
+        max_translation_mps: float = 0.005  #: correction rate when still [m/s]
+        max_rotation_dps: float = 0.2  #: correction rate when still [deg/s]
+        while_moving: bool = True
+        translation_gain: float = 0.1  #: extra correction, fraction of the head's speed
+        rotation_gain: float = 0.1  #: extra correction, fraction of the head's turn rate
+        snap_m: float = 0.5  #: apply a correction larger than this at once
+        level: bool = True
+
+        def __post_init__(self) -> None:
+            for key in ("max_translation_mps", "max_rotation_dps", "translation_gain",
+                        "rotation_gain", "snap_m"):
+                if getattr(self, key) < 0:
+                    raise ValueError(f"{key} must be >= 0, got {getattr(self, key)}")
+
+    def reset(self, context: SessionContext) -> None:
+        from ..backends import make_backend
+
+        super().reset(context)
+        self.backend = make_backend(self.params.backend, self.params.backend_params,
+                                    key="params.backend_params")
+        self.backend.reset(context.body_T_eye, context.clock_offset_s)
+        self.prev_cam: np.ndarray | None = None
+        self.prev_t: float | None = None
+        self.last_origin: np.ndarray | None = None
+
+    def _feed(self, frame: Frame) -> None:
+        self.backend.add_frame(frame.t, frame.origin_T_camera)
+        s = frame.new_samples
+        for k in range(len(s)):
+            self.backend.add_sample(float(s.capture_stamps[k]), s.world_T_body[k])
+
+    def start(self, frame: Frame) -> np.ndarray:
+        """First TRACK: the estimate (or the paper's alignment). Back from ERROR: keep the
+        origin shown so far; the bounded correction catches up, with no jump."""
+        self._feed(frame)
+        self.prev_cam, self.prev_t = frame.origin_T_camera, frame.t
+        if self.last_origin is not None:
+            return self.last_origin
+        est = self.backend.estimate()
+        self.last_origin = est if est is not None else self.align(frame)
+        return self.last_origin
+
+    def step(self, frame: Frame, world_T_origin) -> StepResult:
+        self._feed(frame)
+        self.last_origin = world_T_origin
+        target = self.backend.estimate()
+        cam = frame.origin_T_camera
+        prev_cam, prev_t = self.prev_cam, self.prev_t
+        self.prev_cam, self.prev_t = cam, frame.t
+        if target is None or prev_t is None or frame.t <= prev_t:
+            return StepResult(world_T_origin)
+        dt = frame.t - prev_t
+        p = self.params
+        speed = math.dist(cam[:3, 3], prev_cam[:3, 3]) / dt
+        turn = math.degrees(abs(_wrap(_yaw(cam) - _yaw(prev_cam)))) / dt
+        # level origins: (yaw, t); the eye is shown at Rz(yaw) p_cam + t
+        yaw_o, yaw_t = _yaw(world_T_origin), _yaw(target)
+        p_cam = cam[:3, 3]
+        eye_now = _rotz(yaw_o, p_cam) + world_T_origin[:3, 3]
+        eye_goal = _rotz(yaw_t, p_cam) + target[:3, 3]
+        d_pos = eye_goal - eye_now
+        dist = math.sqrt(float(d_pos @ d_pos))
+        if dist > p.snap_m:
+            self.last_origin = target
+            return StepResult(target, corrected=True, reason=f"snap {dist:.3f} m")
+        v_max = p.max_translation_mps + (p.translation_gain * speed if p.while_moving else 0.0)
+        w_max = math.radians(p.max_rotation_dps
+                             + (p.rotation_gain * turn if p.while_moving else 0.0))
+        d_yaw = _wrap(yaw_t - yaw_o)
+        new_yaw = yaw_o + max(-w_max * dt, min(w_max * dt, d_yaw))
+        step = d_pos if dist <= v_max * dt else d_pos * (v_max * dt / dist)
+        # the eye moves by ``step`` exactly; the origin turns about it
+        new_t = eye_now + step - _rotz(new_yaw, p_cam)
+        self.last_origin = geo.pose_from_xyz_yaw(new_t, new_yaw)
+        return StepResult(self.last_origin)
+
+
+def _yaw(pose: np.ndarray) -> float:
+    return math.atan2(pose[1, 0], pose[0, 0])
+
+
+def _wrap(angle: float) -> float:
+    return (angle + math.pi) % (2 * math.pi) - math.pi
+
+
+def _rotz(yaw: float, v: np.ndarray) -> np.ndarray:
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]])
