@@ -41,6 +41,7 @@ class Measurement:
     xyz: FloatArray  #: (3,) [m]
     yaw: float  #: [rad]
     distance_m: float  #: distance the eye walked since the previous sample
+    cam_xyz: FloatArray  #: the eye in the track frame at the sample's instant [m]
 
 
 @dataclass(frozen=True)
@@ -54,11 +55,43 @@ class DriftModel:
     vertical_factor: float = 0.3
 
     def variances(self, dt: float, ds: float) -> FloatArray:
-        """Process variances of (x, y, z, yaw) over ``dt`` [s] and ``ds`` [m]."""
+        """Process variances of (x, y, z, yaw) over ``dt`` [s] and ``ds`` [m], each alone."""
         p = self.pos_per_sqrt_s**2 * dt + self.pos_per_sqrt_m**2 * ds
         y = np.radians(self.yaw_per_sqrt_s_deg) ** 2 * dt \
             + np.radians(self.yaw_per_sqrt_m_deg) ** 2 * ds
         return np.array([p, p, p * self.vertical_factor**2, y])
+
+    def lever(self, cam_xyz: FloatArray) -> FloatArray:
+        """How the alignment's translation (in the track frame) moves per radian of yaw drift:
+        SLAM's yaw error turns the map about the user's eye, not about the tracking origin,
+        so a yaw change d moves the translation by d * (c_y, -c_x, 0), c = the eye in track."""
+        return np.array([cam_xyz[1], -cam_xyz[0], 0.0])
+
+    def covariance_xyzyaw(self, dt: float, ds: float, yaw: float, cam_xyz: FloatArray
+                          ) -> FloatArray:
+        """Process covariance (4, 4) of (x, y, z, yaw) of ``world_T_track`` (translation in
+        the world), with the yaw-translation coupling of :meth:`lever`."""
+        var = self.variances(dt, ds)
+        c, s = math.cos(yaw), math.sin(yaw)
+        u = self.lever(cam_xyz)
+        j = np.array([c * u[0] - s * u[1], s * u[0] + c * u[1], 0.0])
+        q = np.diag(var)
+        q[:3, :3] += var[3] * np.outer(j, j)
+        q[:3, 3] = q[3, :3] = var[3] * j
+        return q
+
+    def covariance_tangent(self, dt: float, ds: float, cam_xyz: FloatArray,
+                           level_sigma_rad: float) -> FloatArray:
+        """The same as a Pose3 tangent covariance (6, 6), order (rx, ry, rz, tx, ty, tz), in
+        the alignment's own (track) frame; roll and pitch held by ``level_sigma_rad``."""
+        var = self.variances(dt, ds)
+        u = self.lever(cam_xyz)
+        q = np.zeros((6, 6))
+        q[0, 0] = q[1, 1] = level_sigma_rad**2
+        q[2, 2] = var[3]
+        q[3:, 3:] = np.diag(var[:3]) + var[3] * np.outer(u, u)
+        q[2, 3:] = q[3:, 2] = var[3] * u
+        return q + 1e-14 * np.eye(6)
 
 
 class HeadsetBuffer:
@@ -124,6 +157,7 @@ class Backend:
         self.walked_m = 0.0
         self.jumps: list[float] = []  #: headset times at which a relocalisation was detected
         self.rejected = 0
+        self.last_t: float | None = None  #: headset time of the newest measurement used
 
     def reset(self, body_T_eye: FloatArray, clock_offset_s: float = 0.0) -> None:
         self.body_T_eye = np.asarray(body_T_eye, dtype=float)
@@ -150,12 +184,13 @@ class Backend:
         xyz = eye[:3, 3] - np.array([c * cam_xyz[0] - s * cam_xyz[1],
                                      s * cam_xyz[0] + c * cam_xyz[1], cam_xyz[2]])
         walked, self.walked_m = self.walked_m, 0.0
-        return Measurement(t, xyz, wrap(yaw), walked)
+        return Measurement(t, xyz, wrap(yaw), walked, np.asarray(cam_xyz))
 
     def add_sample(self, capture_t: float, world_T_body: FloatArray) -> None:
         m = self.measurement(capture_t, world_T_body)
         if m is not None:
             self.update(m)
+            self.last_t = m.t
 
     def update(self, m: Measurement) -> None:
         raise NotImplementedError

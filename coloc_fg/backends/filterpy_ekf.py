@@ -1,7 +1,9 @@
 """``filterpy_ekf``: a Kalman filter on the level alignment (x, y, z, yaw), with filterpy.
 
 The classic baseline: a random-walk state whose process noise is the drift model over the time
-and distance since the previous sample; each mocap sample measures the state directly (the
+and distance since the previous sample (with the yaw-translation coupling of a map that turns
+about the user's eye, :meth:`~coloc_fg.backends.DriftModel.covariance_xyzyaw`); each mocap
+sample measures the state directly (the
 yaw innovation wrapped to (-pi, pi]). A measurement more than ``gate_sigma`` standard
 deviations off in any component is rejected (a marker swap); ``jump_after`` rejections in a row
 mean the headset relocalised: the filter restarts from the measurement.
@@ -41,7 +43,8 @@ class FilterpyEkf(Backend):
             self._restart(m)
             return
         dt = max(m.t - self.t, 0.0)
-        self.kf.Q = np.diag(self.drift.variances(dt, m.distance_m)) + 1e-12 * np.eye(4)
+        self.kf.Q = self.drift.covariance_xyzyaw(dt, m.distance_m, float(self.kf.x[3, 0]),
+                                                 m.cam_xyz) + 1e-14 * np.eye(4)
         self.kf.predict()
         z = np.r_[m.xyz, self.kf.x[3, 0] + wrap(m.yaw - self.kf.x[3, 0])]
         s = self.kf.P + self.R

@@ -3,7 +3,9 @@
 Keyframes every ``keyframe_s`` hold the alignment ``world_T_track`` (a Pose3 kept level: the
 measurements' roll and pitch are zero with tiny sigmas). Consecutive keyframes are linked by
 ``BetweenFactorPose3`` (identity) whose noise is the drift model over the time and distance
-between them; each mocap sample is a ``PriorFactorPose3`` on its keyframe with a robust loss
+between them, a full covariance that couples yaw with translation as a map turning about the
+user's eye does (:meth:`~coloc_fg.backends.DriftModel.covariance_tangent`); each mocap sample
+is a ``PriorFactorPose3`` on its keyframe with a robust loss
 (Huber or Cauchy, ``robust``). ``gtsam.IncrementalFixedLagSmoother`` keeps ``lag_s`` of
 history, so the cost of an update stays flat however long the session runs. A relocalisation
 (``jump_after`` measurements in a row beyond ``gate_sigma``) breaks the chain: the next
@@ -76,11 +78,11 @@ class GtsamFixedLag(Backend):
         self.pending_values.insert(self.key, self._pose3(*guess))
         self.pending_stamps[self.key] = m.t
         if not start and prev >= 0:
-            var = self.drift.variances(max(m.t - self.key_t, 1e-3), self.walked)
-            lvl = np.radians(self.params.level_sigma_deg)
-            sig = np.array([lvl, lvl, np.sqrt(var[3]), *np.sqrt(var[:3])]) + 1e-6
+            cov = self.drift.covariance_tangent(max(m.t - self.key_t, 1e-3), self.walked,
+                                                m.cam_xyz,
+                                                np.radians(self.params.level_sigma_deg))
             self.pending.add(g.BetweenFactorPose3(prev, self.key, g.Pose3(),
-                                                  g.noiseModel.Diagonal.Sigmas(sig)))
+                                                  g.noiseModel.Gaussian.Covariance(cov)))
         self.key_t = m.t
         self.walked = 0.0
 
@@ -100,9 +102,10 @@ class GtsamFixedLag(Backend):
         if self.current is not None and not self.new_segment:
             xyz, yaw = self.current
             # the drift since the last estimate widens the gate
-            var = self.drift.variances(max(m.t - self.key_t, 0.0), self.walked)
-            sp = np.sqrt(self.sigma_pos**2 + var[:3] + self.params.meas_pos_m**2)
-            sy = np.sqrt(self.sigma_yaw**2 + var[3] + np.radians(self.params.meas_yaw_deg) ** 2)
+            q = self.drift.covariance_xyzyaw(max(m.t - self.key_t, 0.0), self.walked, yaw,
+                                             m.cam_xyz)
+            sp = np.sqrt(self.sigma_pos**2 + np.diag(q)[:3] + self.params.meas_pos_m**2)
+            sy = np.sqrt(self.sigma_yaw**2 + q[3, 3] + np.radians(self.params.meas_yaw_deg) ** 2)
             far = np.any(np.abs(m.xyz - xyz) > self.params.gate_sigma * sp) or \
                 abs(wrap(m.yaw - yaw)) > self.params.gate_sigma * sy
             if far:

@@ -1,0 +1,135 @@
+"""One contract for every online backend: recover the simulator's drifting alignment."""
+
+import numpy as np
+import pytest
+
+from coloc_fg import geometry as geo
+from coloc_fg.backends import Backend, DriftModel, make_backend, registry
+from coloc_fg.errors import RegistryError
+from coloc_fg.sim import HeadsetModel, MocapModel, SimConfig, simulate
+
+BACKENDS = ["filterpy_ekf", "gtsam_fixed_lag"]
+QUIET_HEADSET = dict(noise_pos_m=0.0, noise_rot_deg=0.0, reloc_per_min=0.0)
+QUIET_MOCAP = dict(noise_pos_m=0.0, noise_rot_deg=0.0, outlier_rate=0.0, dropout_fraction=0.0,
+                   latency_jitter_ms=0.0)
+
+
+def _replay(backend: Backend, user, stride: int = 1):
+    """Feed a backend frame by frame with the samples that have arrived; return per-frame
+    estimates (NaN before the first)."""
+    hs, m = user.headset, user.mocap
+    backend.reset(user.truth.body_T_eye, 0.0)
+    meas = np.flatnonzero(m.measured)
+    arr = m.arrival_stamps[meas]
+    counts = np.searchsorted(arr, hs.track_T_eye.stamps, side="right")
+    out = np.full((len(counts), 4, 4), np.nan)
+    when = np.full(len(counts), np.nan)
+    prev = 0
+    for k, cnt in enumerate(counts):
+        backend.add_frame(float(hs.track_T_eye.stamps[k]), hs.track_T_eye.poses[k])
+        for j in meas[prev:cnt]:
+            backend.add_sample(float(m.capture_stamps[j]), m.poses[j])
+        prev = cnt
+        est = backend.estimate()
+        if est is not None:
+            out[k] = est
+            when[k] = backend.last_t
+    return out, when
+
+
+def _errors(replayed, user, start_s=5.0):
+    """Errors against the truth at the instant of the newest measurement: what happened since
+    (the ~70 ms of latency) no estimator can know, and the SLAM model's position random walk
+    moves the alignment by ~1 mm per frame."""
+    est, when = replayed
+    ok = np.isfinite(est[:, 0, 0]) & (np.nan_to_num(when) > start_s)
+    truth = user.headset.world_T_track.interpolate(when[ok]).poses
+    est = est[ok]
+    ok = slice(None)
+    pos = np.linalg.norm(est[ok, :3, 3] - truth[ok, :3, 3], axis=1)
+    yaw = np.degrees(np.abs(np.angle(np.exp(1j * (geo.yaw_of(est[ok]) - geo.yaw_of(truth[ok]))))))
+    return pos, yaw
+
+
+def _sim(seed=0, duration=120.0, headset=None, mocap=None):
+    cfg = SimConfig(duration_s=duration, headset=HeadsetModel(**(headset or {})),
+                    mocap=MocapModel(**(mocap or {})))
+    return simulate("patrol", cfg, seed=seed).users[0]
+
+
+def _drift(user_cfg: HeadsetModel) -> DriftModel:
+    return DriftModel(user_cfg.pos_rw_per_sqrt_s, user_cfg.pos_rw_per_sqrt_m,
+                      user_cfg.yaw_rw_per_sqrt_s_deg, user_cfg.yaw_rw_per_sqrt_m_deg,
+                      user_cfg.vertical_factor)
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_noise_free_tracking_of_the_drift_is_tight(name):
+    user = _sim(headset=QUIET_HEADSET, mocap=QUIET_MOCAP)
+    # a state per sample: within one 0.1 s keyframe the alignment moves by ~2 mm
+    extra = {"keyframe_s": 0.005} if name == "gtsam_fixed_lag" else {}
+    backend = make_backend(name, {"meas_pos_m": 0.0005, "meas_yaw_deg": 0.05, **extra},
+                           _drift(HeadsetModel(**QUIET_HEADSET)))
+    pos, yaw = _errors(_replay(backend, user), user)
+    # the alignment drifts by centimetres over the run; the estimate follows within 1.5 mm
+    # (95 %): a filter must weigh each exact measurement against the drift it allows
+    drift = np.linalg.norm(user.headset.world_T_track.positions[-1]
+                           - user.headset.world_T_track.positions[0])
+    assert drift > 0.01
+    assert np.percentile(pos, 95) < 0.0015 and np.percentile(yaw, 95) < 0.02
+    assert backend.jumps == []
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_with_default_noise_within_stated_tolerance(name):
+    """Default noise, outliers, dropouts and latency jitter: RMS 3 mm and 0.1 degrees."""
+    user = _sim(headset={"reloc_per_min": 0.0})
+    backend = make_backend(name)
+    pos, yaw = _errors(_replay(backend, user), user)
+    assert np.sqrt(np.mean(pos**2)) < 0.003
+    assert np.sqrt(np.mean(yaw**2)) < 0.1
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_marker_swaps_are_rejected(name):
+    user = _sim(headset={"reloc_per_min": 0.0}, mocap={"outlier_rate": 0.01})
+    assert user.mocap.outlier.sum() > 50
+    backend = make_backend(name)
+    pos, _ = _errors(_replay(backend, user), user)
+    # 1 % of samples are swaps of ~5 cm / 15 degrees: the estimate stays within ~noise
+    assert np.sqrt(np.mean(pos**2)) < 0.003 and np.max(pos) < 0.015
+    assert backend.rejected >= 0.5 * user.mocap.outlier.sum()
+    assert backend.jumps == []
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_relocalisation_is_detected_within_a_second(name):
+    user = _sim(seed=3, duration=300.0, headset={"reloc_per_min": 1.0, "jump_pos_m": 0.1,
+                                                 "jump_yaw_deg": 3.0})
+    recoveries = user.headset.recovery_stamps
+    assert len(recoveries) >= 2
+    backend = make_backend(name)
+    est = _replay(backend, user)
+    for t in recoveries:
+        # a jump large enough to see (> 5 sigma of a measurement) is found within 1 s
+        k = np.searchsorted(user.headset.world_T_track.stamps, t)
+        step = np.linalg.norm(user.headset.world_T_track.positions[k]
+                              - user.headset.world_T_track.positions[k - 1])
+        if step > 0.02:
+            assert any(t <= j <= t + 1.0 for j in backend.jumps), (t, backend.jumps)
+    pos, _ = _errors(est, user)
+    assert np.median(pos) < 0.003
+
+
+def test_registry_and_entry_point(monkeypatch):
+    from importlib.metadata import EntryPoint
+
+    import coloc_fg.registry as reg
+
+    assert set(BACKENDS) <= set(registry.names())
+    with pytest.raises(RegistryError, match="unknown estimator backend 'x'; known: .*gtsam"):
+        make_backend("x")
+    ep = EntryPoint("lab_kf", "coloc_fg.backends.filterpy_ekf:FilterpyEkf", "coloc_fg.backends")
+    monkeypatch.setattr(reg, "entry_points", lambda group: [ep] if group == ep.group else [])
+    monkeypatch.setattr(registry, "_entry_points_read", False)
+    assert make_backend("lab_kf").name == "filterpy_ekf"

@@ -1,0 +1,79 @@
+"""The smoothed strategy: far better co-location than threshold, and no visible jump."""
+
+import numpy as np
+import pytest
+
+from coloc_fg.errors import ConfigError
+from coloc_fg.metrics import correction_steps
+from coloc_fg.session import run_session
+from coloc_fg.sim import HeadsetModel, SimConfig, WalkParams, simulate
+from coloc_fg.strategies import make_strategy
+
+
+@pytest.fixture(scope="module")
+def user():
+    """The paper protocol's settings (configs/paper.yaml), three laps of the patrol."""
+    cfg = SimConfig(repetitions=3, walk=WalkParams(speed_mps=0.6),
+                    headset=HeadsetModel(reloc_per_min=0.05))
+    return simulate("patrol", cfg, seed=1).users[0]
+
+
+def _run(user, name, params=None):
+    res = run_session(user.headset.track_T_eye, user.headset.tracked, user.mocap,
+                      make_strategy(name, params), user.truth.body_T_eye)
+    act = res.active
+    err = np.linalg.norm(res.displayed.positions[act]
+                         - user.truth.world_T_eye.positions[act], axis=1)
+    steps = correction_steps(res.world_T_origin[act],
+                             res.origin_T_camera[act].replace(parent="origin"))
+    return res, float(np.sqrt(np.mean(err**2))), steps
+
+
+@pytest.mark.parametrize("backend", ["gtsam_fixed_lag", "filterpy_ekf"])
+def test_smoothed_beats_threshold_threefold_without_jumps(user, backend):
+    _, ate_threshold, _ = _run(user, "threshold")
+    res, ate_smoothed, steps = _run(user, "smoothed", {"backend": backend})
+    assert ate_smoothed < ate_threshold / 3
+    assert steps.jumps == 0 and not res.corrections()
+
+
+def test_corrections_stay_within_the_budget(user):
+    params = {"max_translation_mps": 0.005, "translation_gain": 0.1, "rotation_gain": 0.1}
+    res, _, steps = _run(user, "smoothed", params)
+    act = res.active
+    cam = res.origin_T_camera.poses[act]
+    speed = np.linalg.norm(np.diff(cam[:, :3, 3], axis=0), axis=1) * 100.0  # m/s at 100 Hz
+    budget = (0.005 + 0.1 * speed) / 100.0  # per frame
+    assert np.all(steps.translation_m <= budget + 1e-9)
+
+
+def test_without_motion_gating_the_budget_is_the_floor(user):
+    res, _, steps = _run(user, "smoothed", {"while_moving": False,
+                                            "max_translation_mps": 0.02})
+    assert steps.max_translation_m <= 0.02 / 100.0 + 1e-9
+
+
+def test_params_and_backend_names_are_checked():
+    with pytest.raises(ConfigError, match="max_translation_mps must be >= 0"):
+        make_strategy("smoothed", {"max_translation_mps": -1})
+    from coloc_fg.errors import RegistryError
+    from coloc_fg.strategies import SessionContext
+
+    strat = make_strategy("smoothed", {"backend": "nope"})
+    with pytest.raises(RegistryError, match="unknown estimator backend 'nope'"):
+        strat.reset(SessionContext(np.eye(4), 100.0))
+
+
+def test_after_a_relocalisation_the_error_comes_back_down():
+    cfg = SimConfig(repetitions=3, walk=WalkParams(speed_mps=0.6),
+                    headset=HeadsetModel(reloc_per_min=1.0, jump_pos_m=0.05))
+    user = simulate("patrol", cfg, seed=4).users[0]
+    res = run_session(user.headset.track_T_eye, user.headset.tracked, user.mocap,
+                      make_strategy("smoothed"), user.truth.body_T_eye)
+    err = np.linalg.norm(res.displayed.positions - user.truth.world_T_eye.positions, axis=1)
+    t = res.origin_T_camera.stamps
+    assert len(user.headset.recovery_stamps) >= 1
+    for rec in user.headset.recovery_stamps:
+        later = (t > rec + 3.0) & (t < rec + 4.0)
+        if later.any():
+            assert np.median(err[later]) < 0.02, rec  # caught up within ~3 s
