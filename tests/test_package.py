@@ -23,6 +23,7 @@ def test_ruff_is_clean():
     ruff = shutil.which("ruff")
     if ruff is None:
         pytest.skip("ruff is not installed (it is in the test extras)")
-    proc = subprocess.run([ruff, "check", "coloc_fg", "tests", "benchmarks", "experiments"],
-                          cwd=ROOT, capture_output=True, text=True)
+    folders = [d for d in ("coloc_fg", "tests", "benchmarks", "experiments")
+               if (ROOT / d).is_dir()]
+    proc = subprocess.run([ruff, "check", *folders], cwd=ROOT, capture_output=True, text=True)
     assert proc.returncode == 0, proc.stdout + proc.stderr
