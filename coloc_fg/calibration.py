@@ -17,6 +17,10 @@ with two unknown constants: ``X = body_T_eye`` and ``Z = world_T_track``. Method
     OpenCV's ``calibrateRobotWorldHandEye`` (AX = ZB in closed form).
 ``tsai``, ``park``, ``horaud``, ``andreff``, ``daniilidis``
     OpenCV's ``calibrateHandEye`` (AX = XB on relative motions); ``Z`` is then averaged.
+``graph``
+    The factor graph of :mod:`coloc_fg.backends.gtsam_batch`: ``X`` with a drifting chain for
+    ``Z`` (the others assume it constant), robust losses, relocalisations as new segments, and
+    the clock offset refined jointly.
 
 The OpenCV methods use ``max_poses`` pairs spread evenly over the recording (they take every
 pair they are given as an exact constraint and slow down with many).
@@ -40,7 +44,7 @@ FloatArray = geo.FloatArray
 
 OPENCV_ROBOT_WORLD = ("shah", "li")
 OPENCV_HAND_EYE = ("tsai", "park", "horaud", "andreff", "daniilidis")
-CALIBRATION_METHODS = ("paper", *OPENCV_ROBOT_WORLD, *OPENCV_HAND_EYE)
+CALIBRATION_METHODS = ("paper", *OPENCV_ROBOT_WORLD, *OPENCV_HAND_EYE, "graph")
 
 
 @dataclass(frozen=True)
@@ -140,9 +144,10 @@ def calibrate_pairs(
     ``loss`` is scipy's least-squares loss for the paper's refinement (``linear`` for plain
     least squares, ``huber``, ``soft_l1``, ``cauchy``), ``f_scale_m`` where it turns robust.
     """
-    if method not in CALIBRATION_METHODS:
-        raise ConfigError(f"unknown calibration method {method!r}; known: "
-                          f"{', '.join(CALIBRATION_METHODS)}")
+    if method not in CALIBRATION_METHODS or method == "graph":
+        raise ConfigError(f"unknown pair calibration method {method!r}; known: "
+                          f"{', '.join(CALIBRATION_METHODS[:-1])} (graph needs trajectories: "
+                          "use calibrate)")
     if method == "paper":
         rot, trans, _ = umeyama(b[:, :3, 3], a[:, :3, 3], with_scale=True)
         z0 = geo.make_pose(rot, trans)
@@ -188,6 +193,12 @@ def calibrate(
     ``clock_offset_s`` (mocap clock minus headset clock) is estimated when None. Options go
     to :func:`calibrate_pairs`.
     """
+    if method == "graph":
+        from .backends.gtsam_batch import calibrate_graph
+
+        res = calibrate_graph(track_T_eye, world_T_body, clock_offset_s)
+        return CalibrationResult("graph", res.body_T_eye, res.world_T_track.poses[-1],
+                                 res.clock_offset_s, res.pairs, res.residual_rmse_m)
     if clock_offset_s is None:
         clock_offset_s = estimate_clock_offset(track_T_eye, world_T_body)
     _, a, b = pair_poses(track_T_eye, world_T_body, clock_offset_s)

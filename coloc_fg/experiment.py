@@ -175,9 +175,11 @@ def _calibrations(cfg: ExperimentConfig, spec: ScenarioSpec, sc: Scenario, seed:
         results = {}
         offset = None
         for method in methods:
+            # the clock offset is estimated once and shared; the graph estimates its own
             res = calibrate(cal.headset.track_T_eye, cal.mocap.trajectory("capture"),
-                            method, clock_offset_s=offset)
-            offset = res.clock_offset_s  # estimated once, shared by the methods
+                            method, clock_offset_s=None if method == "graph" else offset)
+            if method != "graph":
+                offset = res.clock_offset_s
             results[method] = res
             t_err, r_err = res.errors(truth)
             for metric, value, unit in (

@@ -35,3 +35,5 @@ mocap:
 calibration:
   method: paper           # the paper's Umeyama + least-squares refinement
   duration_s: 60.0
+  # every method is compared on each user's calibration recording; graph is the factor graph
+  compare: [paper, shah, li, tsai, park, horaud, andreff, daniilidis, graph]

@@ -37,10 +37,10 @@ def test_noise_free_recovery_is_exact(clean, method):
                                atol=1e-6)
 
 
-# measured on this seed: paper 0.55 mm / 0.03 deg; OpenCV 2.6-30 mm / 0.18-0.29 deg (li worst)
+# stated tolerances per method on this seed's 60 s recording with the default noise
 TOLERANCE = {"paper": (0.003, 0.1), "shah": (0.01, 0.5), "li": (0.04, 0.5),
              "tsai": (0.005, 0.5), "park": (0.005, 0.5), "horaud": (0.005, 0.5),
-             "andreff": (0.025, 0.5), "daniilidis": (0.005, 0.5)}
+             "andreff": (0.025, 0.5), "daniilidis": (0.005, 0.5), "graph": (0.0015, 0.05)}
 
 
 @pytest.mark.parametrize("method", CALIBRATION_METHODS)

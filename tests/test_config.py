@@ -11,10 +11,16 @@ def test_paper_config_loads_and_equals_the_defaults_but_for_seeds():
     assert cfg.seeds == [0, 1, 2]
     assert [s.name for s in cfg.scenarios] == ["line", "patrol", "circle", "multi_user"]
     assert cfg.scenarios[3].runs == 3 and cfg.scenarios[3].users == 2
-    assert [s.name for s in cfg.strategies] == ["one_time", "continuous", "threshold"]
+    assert [s.column for s in cfg.strategies] == ["one_time", "continuous", "threshold",
+                                                  "smoothed", "smoothed_ekf"]
     assert cfg.strategies[2].params == {"threshold_m": 0.1, "compare_raw_body": False,
                                         "check_stale": False, "level": True}
-    assert dump_config(load_config(ROOT / "configs" / "paper.yaml", ["seeds=[0]"])) \
+    # the built-in defaults are the paper's protocol with one seed, and compare the quick
+    # calibration methods only (not the factor graph, which takes seconds per user)
+    quick = load_config(ROOT / "configs" / "paper.yaml", ["seeds=[0]"])
+    assert quick.calibration.compare[-1] == "graph"
+    assert dump_config(load_config(ROOT / "configs" / "paper.yaml", [
+        "seeds=[0]", f"calibration.compare={quick.calibration.compare[:-1]}"])) \
         == dump_config(ExperimentConfig())
 
 

@@ -1,0 +1,196 @@
+"""``gtsam_batch``: the whole recording at once: ``body_T_eye``, the clock offset and the
+drifting alignment, with marginal covariances of the calibration.
+
+The graph (gtsam):
+
+- one unknown ``X = body_T_eye`` shared by the whole recording;
+- a chain of keyframes ``A_k = world_T_track(t_k)`` every ``keyframe_s``, linked by
+  ``BetweenFactorPose3`` with the drift covariance (yaw coupled to translation about the eye,
+  roll and pitch held level), the first one held level by a prior on roll and pitch; where the
+  alignment the samples imply jumps between keyframes by more than ``jump_m`` or ``jump_deg``
+  (a relocalisation), the chain is broken and a new segment starts, held level the same way;
+- per mocap sample ``j`` a factor on ``(A_k(j), X)`` with error ``Log((A_k B_j)^-1 W_j X)``,
+  ``W_j = world_T_body`` at its capture instant and ``B_j = track_T_eye`` interpolated there,
+  robust (Huber or Cauchy) against marker swaps. Its Jacobians are analytic:
+  ``-Ad((B_j T)^-1)`` for ``A`` and the identity for ``X`` (first order in the residual).
+
+gtsam's optimisers slow down badly with many Python factors on many keys (shared/notes), so the
+graph is solved by Gauss-Newton on ``graph.linearize`` directly. The clock offset enters
+through which headset pose each sample is paired with, so it is estimated by an alternating
+scheme: start from cross-correlation (:func:`coloc_fg.calibration.estimate_clock_offset`), then
+minimise the solved graph's error over the offset (a parabola through five offsets around the
+best, twice, each solve warm-started).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import geometry as geo
+from ..calibration import calibrate_pairs, estimate_clock_offset, pair_poses
+from ..trajectory import Trajectory
+from . import DriftModel
+
+
+@dataclass(frozen=True)
+class BatchParams:
+    keyframe_s: float = 0.1
+    meas_pos_m: float = 0.001  #: sigma of a sample's pose error, translation [m]
+    meas_rot_deg: float = 0.15  #: ... rotation [deg]
+    robust: str = "huber"
+    level_sigma_deg: float = 0.01
+    max_iterations: int = 15
+    offset_step_s: float = 0.0005  #: spacing of the offsets tried around the best [s]
+    jump_m: float = 0.02  #: alignment change between keyframes that breaks the chain [m]
+    jump_deg: float = 0.5  #: ... or [deg]
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    body_T_eye: np.ndarray
+    clock_offset_s: float
+    world_T_track: Trajectory  #: the alignment at the keyframes
+    body_T_eye_cov: np.ndarray  #: (6, 6) marginal covariance (rx, ry, rz, tx, ty, tz)
+    residual_rmse_m: float
+    pairs: int
+    error: float  #: the graph's total error at the solution
+    segments: int  #: chain segments (1 + relocalisations found)
+
+
+def _keys():
+    import gtsam
+
+    return gtsam.symbol("x", 0), (lambda k: gtsam.symbol("a", k))
+
+
+def _build(a, b, stamps, params: BatchParams, drift: DriftModel, x0):
+    import gtsam
+
+    kx, ka = _keys()
+    t0 = stamps[0]
+    kidx = np.floor((stamps - t0) / params.keyframe_s).astype(int)
+    used = np.unique(kidx)
+    remap = {k: i for i, k in enumerate(used)}
+    graph = gtsam.NonlinearFactorGraph()
+    values = gtsam.Values()
+    values.insert(kx, gtsam.Pose3(x0))
+    base = gtsam.noiseModel.Diagonal.Sigmas(np.array(
+        [np.radians(params.meas_rot_deg)] * 3 + [params.meas_pos_m] * 3))
+    est = (gtsam.noiseModel.mEstimator.Huber.Create(1.345) if params.robust == "huber"
+           else gtsam.noiseModel.mEstimator.Cauchy.Create(1.0))
+    noise = gtsam.noiseModel.Robust.Create(est, base)
+
+    def factor(w: np.ndarray, bj: np.ndarray, key_a: int):
+        w_p, b_p = gtsam.Pose3(w), gtsam.Pose3(bj)
+
+        def error(this, vals, jac):
+            a_p = vals.atPose3(key_a)
+            x_p = vals.atPose3(kx)
+            ab = a_p.compose(b_p)
+            t = ab.inverse().compose(w_p).compose(x_p)
+            if jac is not None:
+                jac[0] = -(b_p.compose(t)).inverse().AdjointMap()
+                jac[1] = np.eye(6)
+            return gtsam.Pose3.Logmap(t)
+
+        return gtsam.CustomFactor(noise, [key_a, kx], error)
+
+    for j in range(len(a)):
+        graph.add(factor(a[j], b[j], ka(remap[kidx[j]])))
+    lvl = np.radians(params.level_sigma_deg)
+    # the alignment each keyframe's samples imply (with the initial offset), to find jumps
+    implied = a @ x0 @ geo.inverse(b)
+    yaw_all = np.unwrap(geo.yaw_of(implied))
+
+    def robust_mean(sel: np.ndarray) -> np.ndarray:  # medians: marker swaps do not count
+        return geo.pose_from_xyz_yaw(np.median(implied[sel, :3, 3], axis=0),
+                                     float(np.median(yaw_all[sel])))
+
+    means = {k: robust_mean(kidx == k) for k in used}
+    breaks = 0
+    for i, k in enumerate(used):
+        sel = kidx == k
+        values.insert(ka(i), gtsam.Pose3(means[k]))
+        jump = False
+        if i > 0:
+            d = geo.inverse(means[used[i - 1]]) @ means[k]
+            jump = (np.linalg.norm(d[:3, 3]) > params.jump_m
+                    or np.degrees(geo.rotation_angle(d)) > params.jump_deg)
+            breaks += jump
+        if i == 0 or jump:
+            graph.add(gtsam.PriorFactorPose3(ka(i), gtsam.Pose3(means[k]),
+                                             gtsam.noiseModel.Diagonal.Sigmas(np.array(
+                                                 [lvl, lvl, 10.0, 10.0, 10.0, 10.0]))))
+            continue
+        cam = b[sel, :3, 3].mean(axis=0)
+        dt = (k - used[i - 1]) * params.keyframe_s
+        prev_cam = b[kidx == used[i - 1], :3, 3]
+        ds = float(np.linalg.norm(cam - prev_cam.mean(axis=0)))
+        cov = drift.covariance_tangent(dt, ds, cam, lvl)
+        graph.add(gtsam.BetweenFactorPose3(ka(i - 1), ka(i), gtsam.Pose3(),
+                                           gtsam.noiseModel.Gaussian.Covariance(cov)))
+    return graph, values, used, breaks
+
+
+def _solve(graph, values, max_iterations: int):
+    prev = graph.error(values)
+    for _ in range(max_iterations):
+        delta = graph.linearize(values).optimize()
+        values = values.retract(delta)
+        err = graph.error(values)
+        if abs(prev - err) <= 1e-9 * max(prev, 1.0):
+            break
+        prev = err
+    return values, graph.error(values)
+
+
+def calibrate_graph(track_T_eye: Trajectory, world_T_body: Trajectory,
+                    clock_offset_s: float | None = None, params: BatchParams | None = None,
+                    drift: DriftModel | None = None, refine_offset: bool = True
+                    ) -> BatchResult:
+    """Joint calibration of ``body_T_eye``, the clock offset and the drifting alignment."""
+    import gtsam
+
+    params = params or BatchParams()
+    drift = drift or DriftModel()
+    offset = estimate_clock_offset(track_T_eye, world_T_body) if clock_offset_s is None \
+        else clock_offset_s
+    stamps, a, b = pair_poses(track_T_eye, world_T_body, offset)
+    x0, _ = calibrate_pairs(a, b, "paper")
+    state = {"x": x0}
+
+    def solve_at(d: float, stride: int = 1):
+        st, aa, bb = pair_poses(track_T_eye, world_T_body, d)
+        st, aa, bb = st[::stride], aa[::stride], bb[::stride]
+        graph, values, used, breaks = _build(aa, bb, st, params, drift, state["x"])
+        values, err = _solve(graph, values, params.max_iterations)
+        return err / len(aa), graph, values, used, (st, aa, bb), breaks
+
+    best = solve_at(offset)
+    kx, ka = _keys()
+    if refine_offset and clock_offset_s is None:
+        # the offset's parabola from every third sample (its minimum, not its value,
+        # matters), then one full solve there
+        h = params.offset_step_s
+        ds = offset + h * np.array([-2.0, -1.0, 0.0, 1.0, 2.0])
+        errs = [solve_at(d, stride=3)[0] for d in ds]
+        c2, c1, _ = np.polyfit(ds - offset, errs, 2)
+        if c2 > 0:
+            step = float(np.clip(-c1 / (2 * c2), -2 * h, 2 * h))
+            candidate = solve_at(offset + step)
+            if candidate[0] <= best[0]:
+                offset, best = offset + step, candidate
+    _, graph, values, used, (st, aa, bb), breaks = best
+    x = values.atPose3(kx).matrix()
+    zs = np.array([values.atPose3(ka(i)).matrix() for i in range(len(used))])
+    cov = gtsam.Marginals(graph, values).marginalCovariance(kx)
+    kidx = np.floor((st - st[0]) / params.keyframe_s).astype(int)
+    remap = {k: i for i, k in enumerate(used)}
+    z_per = zs[[remap[k] for k in kidx]]
+    resid = np.linalg.norm((aa @ x)[:, :3, 3] - (z_per @ bb)[:, :3, 3], axis=1)
+    return BatchResult(x, float(offset),
+                       Trajectory(st[0] + used * params.keyframe_s, zs, "world", "track"),
+                       cov, float(np.sqrt(np.mean(resid**2))), len(aa), float(graph.error(values)),
+                       1 + int(breaks))
