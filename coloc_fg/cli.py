@@ -37,6 +37,10 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
                    help="time offset [s] added to EST's stamps (default: 0)")
     p.add_argument("--association", default="nearest", choices=("nearest", "interpolate"),
                    help="nearest stamp as evo (default) or interpolation of EST")
+    p.add_argument("--calibration", metavar="CAL.yaml",
+                   help="REF is a mocap body and EST a headset: compare EST with the eye pose "
+                   "the mocap implies (body_T_eye and clock offset of coloc-fg calibrate); "
+                   "with --align none the calibration's room alignment is applied to EST")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_eval)
 
@@ -47,6 +51,14 @@ def _cmd_eval(args: argparse.Namespace) -> int:
 
     ref = read_trajectory(args.ref, args.ref_format)
     est = read_trajectory(args.est, args.est_format)
+    if args.calibration:
+        from .calibration import load_calibration
+
+        cal = load_calibration(args.calibration)
+        # the eye pose the mocap implies, on the headset's clock
+        ref = ref.shifted(-cal.clock_offset_s).compose(cal.body_T_eye, child="eye")
+        if args.align == "none":
+            est = est.premultiply(cal.world_T_track, parent=ref.parent)
     res = ate(ref, est, align=args.align, t_max_diff=args.t_max_diff, t_offset=args.t_offset,
               association=args.association)
     if args.json:
@@ -232,6 +244,43 @@ def _cmd_replay(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_calibrate(sub: argparse._SubParsersAction) -> None:
+    from .calibration import CALIBRATION_METHODS
+
+    p = sub.add_parser(
+        "calibrate",
+        help="calibrate body_T_eye, the clock offset and the room alignment from recordings",
+        description="Calibrate the fixed offset between a mocap body (or robot tool) and the "
+        "headset's eye, the clock offset between the two recordings and the room alignment, "
+        "and write them as YAML for coloc-fg eval --calibration.",
+    )
+    p.add_argument("headset", help="headset recording (its own tracking)")
+    p.add_argument("mocap", help="mocap (or robot) recording of the body on the headset")
+    p.add_argument("--headset-format", required=True, help="e.g. quest-raw")
+    p.add_argument("--mocap-format", required=True, help="e.g. rosbag:/my_ur5e/endeffpos")
+    p.add_argument("--method", default="graph", choices=CALIBRATION_METHODS,
+                   help="calibration method (default: graph, the factor graph)")
+    p.add_argument("--clock-offset", type=float, metavar="S",
+                   help="mocap clock minus headset clock [s] (default: estimated)")
+    p.add_argument("--out", required=True, metavar="CAL.yaml", help="where to write it")
+    p.set_defaults(func=_cmd_calibrate)
+
+
+def _cmd_calibrate(args: argparse.Namespace) -> int:
+    from .calibration import calibrate, save_calibration
+    from .io import read_trajectory
+
+    headset = read_trajectory(args.headset, args.headset_format)
+    mocap = read_trajectory(args.mocap, args.mocap_format)
+    res = calibrate(headset, mocap, args.method, clock_offset_s=args.clock_offset)
+    save_calibration(args.out, res, {"headset": str(args.headset), "mocap": str(args.mocap)})
+    pos = res.body_T_eye[:3, 3]
+    print(f"{args.method}: body_T_eye translation ({pos[0]:.4f}, {pos[1]:.4f}, {pos[2]:.4f}) m, "
+          f"clock offset {1000 * res.clock_offset_s:.2f} ms, residual "
+          f"{1000 * res.residual_rmse_m:.2f} mm over {res.pairs} pairs -> {args.out}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="coloc-fg",
@@ -244,6 +293,7 @@ def build_parser() -> argparse.ArgumentParser:
     _add_run(sub)
     _add_simulate(sub)
     _add_eval(sub)
+    _add_calibrate(sub)
     _add_replay(sub)
     return parser
 
