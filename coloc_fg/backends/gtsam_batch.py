@@ -15,15 +15,19 @@ The graph (gtsam):
   ``-Ad((B_j T)^-1)`` for ``A`` and the identity for ``X`` (first order in the residual).
 
 gtsam's optimisers slow down badly with many Python factors on many keys (shared/notes), so the
-graph is solved by Gauss-Newton on ``graph.linearize`` directly. The clock offset enters
+graph is solved by Gauss-Newton on ``graph.linearize`` directly, and a recording with more than
+``max_samples`` mocap samples uses an even subset (neighbouring samples 10 ms apart carry
+nearly the same information; the cost grows with the factor count). The clock offset enters
 through which headset pose each sample is paired with, so it is estimated by an alternating
 scheme: start from cross-correlation (:func:`coloc_fg.calibration.estimate_clock_offset`), then
 minimise the solved graph's error over the offset (a parabola through five offsets around the
-best, twice, each solve warm-started).
+best, from every third sample), and solve there. Jumps are first judged with the initial
+``body_T_eye`` (loosely), then again with the solved one.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,10 +45,13 @@ class BatchParams:
     meas_rot_deg: float = 0.15  #: ... rotation [deg]
     robust: str = "huber"
     level_sigma_deg: float = 0.01
-    max_iterations: int = 15
+    max_iterations: int = 8
+    tolerance: float = 1e-5  #: stop when the error falls by less than this fraction
     offset_step_s: float = 0.0005  #: spacing of the offsets tried around the best [s]
+    max_samples: int = 8000  #: longer recordings use an even subset of their samples
     jump_m: float = 0.02  #: alignment change between keyframes that breaks the chain [m]
     jump_deg: float = 0.5  #: ... or [deg]
+    first_pass_jump_scale: float = 2.5  #: looser while body_T_eye is still the initial guess
 
 
 @dataclass(frozen=True)
@@ -134,16 +141,17 @@ def _build(a, b, stamps, params: BatchParams, drift: DriftModel, x0):
     return graph, values, used, breaks
 
 
-def _solve(graph, values, max_iterations: int):
+def _solve(graph, values, max_iterations: int, tolerance: float):
     prev = graph.error(values)
+    err = prev
     for _ in range(max_iterations):
         delta = graph.linearize(values).optimize()
         values = values.retract(delta)
         err = graph.error(values)
-        if abs(prev - err) <= 1e-9 * max(prev, 1.0):
+        if abs(prev - err) <= tolerance * max(prev, 1.0):
             break
         prev = err
-    return values, graph.error(values)
+    return values, err
 
 
 def calibrate_graph(track_T_eye: Trajectory, world_T_body: Trajectory,
@@ -158,18 +166,35 @@ def calibrate_graph(track_T_eye: Trajectory, world_T_body: Trajectory,
     offset = estimate_clock_offset(track_T_eye, world_T_body) if clock_offset_s is None \
         else clock_offset_s
     stamps, a, b = pair_poses(track_T_eye, world_T_body, offset)
-    x0, _ = calibrate_pairs(a, b, "paper")
+    sub = slice(None, None, max(1, len(a) // 3000))  # the initial guess needs no more
+    x0, _ = calibrate_pairs(a[sub], b[sub], "paper")
     state = {"x": x0}
+
+    n_pairs = len(stamps)
+    base_stride = max(1, int(np.ceil(n_pairs / params.max_samples)))
+    # keep about five samples per keyframe, so that a keyframe's median ignores a swap
+    rate = (n_pairs - 1) / max(stamps[-1] - stamps[0], 1e-9)
+    keyframe_s = max(params.keyframe_s, 5.0 * base_stride / rate)
+    params = dataclasses.replace(params, keyframe_s=keyframe_s)
 
     def solve_at(d: float, stride: int = 1):
         st, aa, bb = pair_poses(track_T_eye, world_T_body, d)
-        st, aa, bb = st[::stride], aa[::stride], bb[::stride]
+        step = stride * base_stride
+        st, aa, bb = st[::step], aa[::step], bb[::step]
         graph, values, used, breaks = _build(aa, bb, st, params, drift, state["x"])
-        values, err = _solve(graph, values, params.max_iterations)
+        values, err = _solve(graph, values, params.max_iterations, params.tolerance)
         return err / len(aa), graph, values, used, (st, aa, bb), breaks
 
-    best = solve_at(offset)
     kx, ka = _keys()
+    # first pass: jumps judged with the initial body_T_eye, whose error makes the alignment
+    # the samples imply wobble with the head's rotation, so with looser thresholds
+    tight = params
+    params = dataclasses.replace(params, jump_m=params.jump_m * params.first_pass_jump_scale,
+                                 jump_deg=params.jump_deg * params.first_pass_jump_scale)
+    first = solve_at(offset)
+    state["x"] = first[2].atPose3(kx).matrix()
+    params = tight
+    best = solve_at(offset)
     if refine_offset and clock_offset_s is None:
         # the offset's parabola from every third sample (its minimum, not its value,
         # matters), then one full solve there
