@@ -46,13 +46,21 @@ class Measurement:
 
 @dataclass(frozen=True)
 class DriftModel:
-    """How fast the alignment may drift (the SLAM model's parameters)."""
+    """How fast the alignment may drift: the SLAM model's random walks (defaults: those of
+    :class:`coloc_fg.sim.HeadsetModel`; :meth:`from_headset` takes them from one)."""
 
     pos_per_sqrt_s: float = 0.001
     pos_per_sqrt_m: float = 0.004
     yaw_per_sqrt_s_deg: float = 0.01
     yaw_per_sqrt_m_deg: float = 0.05
     vertical_factor: float = 0.3
+
+    @classmethod
+    def from_headset(cls, model) -> DriftModel:
+        """The drift of a :class:`coloc_fg.sim.HeadsetModel`."""
+        return cls(model.pos_rw_per_sqrt_s, model.pos_rw_per_sqrt_m,
+                   model.yaw_rw_per_sqrt_s_deg, model.yaw_rw_per_sqrt_m_deg,
+                   model.vertical_factor)
 
     def variances(self, dt: float, ds: float) -> FloatArray:
         """Process variances of (x, y, z, yaw) over ``dt`` [s] and ``ds`` [m], each alone."""

@@ -25,11 +25,7 @@ class GtsamFixedLag(Backend):
     name = "gtsam_fixed_lag"
 
     @dataclass(frozen=True)
-    class Params:
-        meas_pos_m: float = 0.002
-        meas_yaw_deg: float = 0.3
-        gate_sigma: float = 5.0
-        jump_after: int = 15
+    class Params(Backend.Params):
         keyframe_s: float = 0.1  #: one state per this much time
         lag_s: float = 2.0  #: history the smoother keeps
         robust: str = "huber"  #: huber or cauchy

@@ -57,10 +57,8 @@ def _sim(seed=0, duration=120.0, headset=None, mocap=None):
     return simulate("patrol", cfg, seed=seed).users[0]
 
 
-def _drift(user_cfg: HeadsetModel) -> DriftModel:
-    return DriftModel(user_cfg.pos_rw_per_sqrt_s, user_cfg.pos_rw_per_sqrt_m,
-                      user_cfg.yaw_rw_per_sqrt_s_deg, user_cfg.yaw_rw_per_sqrt_m_deg,
-                      user_cfg.vertical_factor)
+def test_drift_defaults_are_the_simulators():
+    assert DriftModel.from_headset(HeadsetModel()) == DriftModel()
 
 
 @pytest.mark.parametrize("name", BACKENDS)
@@ -69,7 +67,7 @@ def test_noise_free_tracking_of_the_drift_is_tight(name):
     # a state per sample: within one 0.1 s keyframe the alignment moves by ~2 mm
     extra = {"keyframe_s": 0.005} if name == "gtsam_fixed_lag" else {}
     backend = make_backend(name, {"meas_pos_m": 0.0005, "meas_yaw_deg": 0.05, **extra},
-                           _drift(HeadsetModel(**QUIET_HEADSET)))
+                           DriftModel.from_headset(HeadsetModel(**QUIET_HEADSET)))
     pos, yaw = _errors(_replay(backend, user), user)
     # the alignment drifts by centimetres over the run; the estimate follows within 1.5 mm
     # (95 %): a filter must weigh each exact measurement against the drift it allows
