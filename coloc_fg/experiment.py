@@ -156,7 +156,7 @@ def multi_user_metrics(sc: Scenario, sessions: list[SessionResult], cfg: Experim
 
 
 def _calibrations(cfg: ExperimentConfig, spec: ScenarioSpec, sc: Scenario, seed: int,
-                  run: int) -> tuple[list[tuple[np.ndarray, float]], list[Row]]:
+                  run: int, run_id: int) -> tuple[list[tuple[np.ndarray, float]], list[Row]]:
     """Per user: the (body_T_eye, clock offset) the session uses, and the comparison rows."""
     rows: list[Row] = []
     chosen = []
@@ -189,7 +189,7 @@ def _calibrations(cfg: ExperimentConfig, spec: ScenarioSpec, sc: Scenario, seed:
                  1000 * (res.clock_offset_s - cfg.mocap.clock_offset_s), "ms"),
             ):
                 if method in cfg.calibration.compare:
-                    rows.append(Row(cfg.experiment, spec.name, run, user.name,
+                    rows.append(Row(cfg.experiment, spec.name, run_id, user.name,
                                     f"calibration/{method}", metric, value, unit))
         if cfg.calibration.method == "truth":
             chosen.append((truth, cfg.mocap.clock_offset_s))
@@ -210,10 +210,8 @@ def run_one(cfg: ExperimentConfig, spec: ScenarioSpec, seed: int, run: int
             ) -> tuple[list[Row], RunOutput]:
     """Simulate one run and evaluate every strategy on it."""
     sc = simulate(spec.motion or spec.name, sim_config(cfg, spec), seed=seed, run=run)
-    calibrations, rows = _calibrations(cfg, spec, sc, seed, run)
-    run_id = run + spec.runs * cfg.seeds.index(seed)
-    rows = [Row(r.experiment, r.scenario, run_id, r.user, r.strategy, r.metric, r.value,
-                r.unit) for r in rows]
+    run_id = run + spec.runs * cfg.seeds.index(seed)  # runs numbered across seeds
+    calibrations, rows = _calibrations(cfg, spec, sc, seed, run, run_id)
     sessions: dict[str, list[SessionResult]] = {}
     for k, sspec in enumerate(cfg.strategies):
         per_user = []
