@@ -40,9 +40,12 @@ from . import DriftModel
 
 @dataclass(frozen=True)
 class BatchParams:
-    keyframe_s: float = 0.1
-    meas_pos_m: float = 0.001  #: sigma of a sample's pose error, translation [m]
-    meas_rot_deg: float = 0.15  #: ... rotation [deg]
+    # chosen on simulated 60 s calibration recordings (seeds 0-5; not those of
+    # configs/paper.yaml): fewer, longer keyframes leave less freedom to the chain, and
+    # the samples' sigmas then also cover the drift within a keyframe
+    keyframe_s: float = 0.3
+    meas_pos_m: float = 0.0015  #: sigma of a sample's pose error, translation [m]
+    meas_rot_deg: float = 0.2  #: ... rotation [deg]
     robust: str = "huber"
     level_sigma_deg: float = 0.01
     max_iterations: int = 8
