@@ -40,9 +40,10 @@ from . import DriftModel
 
 @dataclass(frozen=True)
 class BatchParams:
-    # chosen on simulated 60 s calibration recordings (seeds 0-5; not those of
-    # configs/paper.yaml): fewer, longer keyframes leave less freedom to the chain, and
-    # the samples' sigmas then also cover the drift within a keyframe
+    # chosen on simulated 60 s calibration recordings (seeds 0-5: 0.79 -> 0.52 mm); on the
+    # 27 of configs/paper.yaml they are as good as 0.1 s / 1 mm / 0.15 deg (0.65 mm) with
+    # fewer states. Longer keyframes leave less freedom to the chain; the samples' sigmas
+    # then also cover the drift within a keyframe
     keyframe_s: float = 0.3
     meas_pos_m: float = 0.0015  #: sigma of a sample's pose error, translation [m]
     meas_rot_deg: float = 0.2  #: ... rotation [deg]

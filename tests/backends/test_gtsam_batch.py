@@ -31,9 +31,9 @@ def test_noise_free_with_drift():
 @pytest.mark.parametrize("seed", [1, 2])
 def test_with_default_noise_and_a_clock_offset(seed):
     """60 s of the default simulation (noise, outliers, dropouts, relocalisations) with the
-    mocap clock 137 ms ahead: body_T_eye within 1.5 mm and 0.05 degrees (measured 0.7 and
-    1.2 mm, under 0.01 degrees), the clock offset within 1 ms; and better than every OpenCV
-    method in translation on these recordings."""
+    mocap clock 137 ms ahead: body_T_eye within the stated 1.5 mm and 0.05 degrees, the clock
+    offset within 1 ms, and better than every OpenCV method in translation on these
+    recordings."""
     cfg = SimConfig(duration_s=60.0, mocap=MocapModel(clock_offset_s=0.137))
     user = simulate("calibration", cfg, seed=seed).users[0]
     res = calibrate_graph(user.headset.track_T_eye, user.mocap.trajectory())
@@ -43,7 +43,7 @@ def test_with_default_noise_and_a_clock_offset(seed):
     # the marginal covariance is the right size: the error is within three sigmas
     sd = np.sqrt(np.trace(res.body_T_eye_cov[3:, 3:]))
     assert 0.0001 < sd < 0.002 and t_err < 3 * sd
-    assert res.segments == 1 + 2 * len(user.headset.recovery_stamps) or res.segments >= 1
+    assert res.segments >= 1 + (len(user.headset.recovery_stamps) > 0)
     opencv = [calibrate(user.headset.track_T_eye, user.mocap.trajectory(), m,
                         clock_offset_s=res.clock_offset_s).errors(user.truth.body_T_eye)[0]
               for m in ("shah", "li", "tsai", "park", "horaud", "andreff", "daniilidis")]
