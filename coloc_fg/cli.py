@@ -134,7 +134,7 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override one config value, e.g. --set seeds=[0,1,2] (repeatable)")
     p.add_argument("--force", action="store_true",
-                   help="replace the results in an existing --out folder")
+                   help="replace an existing --out folder (all of it) with the new results")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_run)
 
@@ -159,12 +159,6 @@ def _cmd_run(args: argparse.Namespace) -> int:
         figures = tmp / "figures"
         drawn: set[str] = set()
 
-        def on_run(output) -> None:  # first run of each scenario
-            if cfg.figures and output.spec.name not in drawn:
-                figures.mkdir(exist_ok=True)
-                trajectory_figure(figures / f"{output.spec.name}.png", output)
-                drawn.add(output.spec.name)
-
         total = sum(spec.runs for spec in cfg.scenarios) * len(cfg.seeds)
         bar = None
         if not args.quiet and sys.stderr.isatty():
@@ -172,8 +166,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
             bar = tqdm(total=total, unit="run", file=sys.stderr)
 
-        def after_run(output) -> None:
-            on_run(output)
+        def after_run(output) -> None:  # a figure of the first run of each scenario
+            if cfg.figures and output.spec.name not in drawn:
+                figures.mkdir(exist_ok=True)
+                trajectory_figure(figures / f"{output.spec.name}.png", output)
+                drawn.add(output.spec.name)
             if bar is not None:
                 bar.set_description(f"{output.spec.name} seed {output.seed} run {output.run}")
                 bar.update(1)

@@ -168,22 +168,31 @@ class StrategySpec:
         return self.label or self.name
 
 
+def _calibration_methods() -> tuple[str, ...]:
+    from .calibration import CALIBRATION_METHODS
+
+    return CALIBRATION_METHODS
+
+
 @dataclass(frozen=True)
 class CalibrationSpec:
     """How each user's ``body_T_eye`` and clock offset are obtained before the session."""
 
     method: str = "paper"  #: a calibration method, or ``truth`` to use the simulator's
     duration_s: float = 60.0  #: length of the simulated calibration recording
+    #: methods compared on every calibration recording (default: all but the slower graph)
     compare: list[str] = field(default_factory=lambda: [
-        "paper", "shah", "li", "tsai", "park", "horaud", "andreff", "daniilidis"])
+        m for m in _calibration_methods() if m != "graph"])
 
     def __post_init__(self) -> None:
-        from .calibration import CALIBRATION_METHODS
-
-        for m in [self.method, *self.compare]:
-            if m not in (*CALIBRATION_METHODS, "truth"):
-                raise ValueError(f"unknown calibration method {m!r}; known: truth, "
-                                 f"{', '.join(CALIBRATION_METHODS)}")
+        known = _calibration_methods()
+        if self.method not in (*known, "truth"):
+            raise ValueError(f"method: unknown calibration method {self.method!r}; known: "
+                             f"truth, {', '.join(known)}")
+        for m in self.compare:
+            if m not in known:
+                raise ValueError(f"compare: unknown calibration method {m!r}; known: "
+                                 f"{', '.join(known)}")
         if not self.duration_s >= 10.0:
             raise ValueError(f"duration_s must be >= 10 s, got {self.duration_s}")
 
@@ -294,6 +303,9 @@ class ExperimentConfig:
             raise ValueError("seeds must list at least one seed")
         if not (self.scenarios or self.recordings) or not self.strategies:
             raise ValueError("strategies, and scenarios or recordings, must not be empty")
+        if self.recordings and self.calibration.method == "truth":
+            raise ValueError("calibration.method: recordings have no truth to calibrate with; "
+                             "choose a calibration method")
         if not 60.0 <= self.rate_hz <= 120.0:
             raise ValueError(f"rate_hz must be in [60, 120] Hz, got {self.rate_hz}")
         columns = [s.column for s in self.strategies]

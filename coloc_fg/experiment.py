@@ -275,7 +275,7 @@ def run_recording(cfg: ExperimentConfig, rec) -> list[Row]:
         arrival_mocap_clock = arrival_traj.stamps
     else:
         arrival_mocap_clock = mocap.stamps + rec.latency_ms / 1000.0
-    method = cfg.calibration.method if cfg.calibration.method != "truth" else "paper"
+    method = cfg.calibration.method  # not "truth": the config refuses it with recordings
     if rec.calibration_headset is not None:
         cal = calibrate(_read(rec.calibration_headset), _read(rec.calibration_mocap), method)
     else:
@@ -334,6 +334,7 @@ def mean_table(rows: list[Row], metric: str, strategies: list[str]
         if key not in order:
             order.append(key)
         cells.setdefault((key, r.strategy), []).append(r.value)
+
     def mean(values: list[float]) -> float:
         finite = [v for v in values if np.isfinite(v)]
         return float(np.mean(finite)) if finite else float("nan")
@@ -371,6 +372,7 @@ def format_tables(rows: list[Row], strategies: list[str]) -> str:
             lines.append("  ".join([key.ljust(width), *(v.rjust(c) for v, c in
                                                        zip(cells, cols, strict=True))]))
         lines.append("")
+
     def mean_of(strategy: str, metric: str) -> float | None:
         vals = [r.value for r in rows if r.strategy == strategy and r.metric == metric]
         return float(np.mean(vals)) if vals else None
@@ -394,7 +396,8 @@ def format_tables(rows: list[Row], strategies: list[str]) -> str:
 
 
 def trajectory_figure(path: Path, output: RunOutput) -> None:
-    """Top-down view of one run: truth, mocap as received, and each strategy's displayed eye."""
+    """Top-down view of one run, a panel per strategy: the truth, each user's displayed eye
+    and the corrections."""
     import matplotlib
 
     matplotlib.use("Agg")

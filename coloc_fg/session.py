@@ -21,11 +21,13 @@ only the mocap samples that have arrived by then (``arrival <= t``).
 from __future__ import annotations
 
 import enum
-from dataclasses import dataclass, field
+from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 
 from . import geometry as geo
+from .calibration import CalibrationResult, calibrate
 from .mocap import MocapStream
 from .strategies import Frame, MocapSamples, SessionContext, Strategy
 from .trajectory import Trajectory
@@ -62,11 +64,11 @@ class SessionResult:
     received_world_T_eye: FloatArray  #: (N, 4, 4) newest arrived mocap eye pose, NaN if none
     body_T_eye: FloatArray
     clock_offset_s: float
-    extra: dict = field(default_factory=dict)
+    calibration: CalibrationResult | None = None  #: the in-session calibration, if one ran
 
-    @property
+    @cached_property
     def displayed(self) -> Trajectory:
-        """``world_T_eye`` as displayed: ``world_T_origin @ origin_T_camera``."""
+        """``world_T_eye`` as displayed: ``world_T_origin @ origin_T_camera`` (computed once)."""
         return self.world_T_origin.compose(self.origin_T_camera.replace(parent="origin"))
 
     @property
@@ -158,7 +160,6 @@ def run_session(
                 calib_start = t
         if state == State.CALIBRATE:
             if body_T_eye is None and calib_start is not None and t - calib_start >= calibrate_s:
-                from .calibration import calibrate
 
                 cal_mask = (m_arrival <= t) & (m_arrival >= calib_start)
                 calibration = calibrate(
@@ -210,5 +211,5 @@ def run_session(
         received_world_T_eye=received,
         body_T_eye=np.asarray(body_T_eye if body_T_eye is not None else np.eye(4)),
         clock_offset_s=clock_offset_s,
-        extra={"calibration": calibration},
+        calibration=calibration,
     )

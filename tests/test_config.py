@@ -45,6 +45,7 @@ def test_resolved_config_round_trips(tmp_path):
     ("strategies:\n  - {name: threshold, params: {threshold_m: 0}}\n",
      "strategies[0].params: threshold_m must be > 0"),
     ("calibration: {method: magic}\n", "unknown calibration method 'magic'"),
+    ("calibration: {compare: [truth]}\n", "compare: unknown calibration method 'truth'"),
     ("[1, 2]\n", "expected a mapping of settings at the top level"),
     ("seeds: [0\n", "not valid YAML"),
 ])
@@ -64,3 +65,14 @@ def test_override_errors():
         load_config(None, ["scenarios.7.runs=1"])
     with pytest.raises(ConfigError, match="walk.speed_mps: expected a number"):
         load_config(None, ["walk.speed_mps=fast"])
+
+
+def test_recordings_cannot_use_the_simulators_truth(tmp_path):
+    rec = tmp_path / "r.txt"
+    rec.write_text("0 0 0 0 0 0 0 1\n")
+    path = tmp_path / "rec.yaml"
+    path.write_text("scenarios: []\ncalibration: {method: truth}\nrecordings:\n"
+                    f"  - {{name: r, headset: {{path: {rec}, format: tum}}, "
+                    f"mocap: {{path: {rec}, format: tum}}}}\n")
+    with pytest.raises(ConfigError, match="recordings have no truth"):
+        load_config(path)

@@ -74,7 +74,7 @@ def test_in_session_calibration():
     track = next(e for e in res.events if e.target == "TRACK")
     assert "calibrated in session" in track.reason
     assert track.t == pytest.approx(res.events[0].t + 40.0, abs=0.011)
-    cal = res.extra["calibration"]
+    cal = res.calibration
     t_err, r_err = cal.errors(user.truth.body_T_eye)
     assert t_err < 0.005 and r_err < 0.3
 

@@ -85,8 +85,7 @@ class GtsamFixedLag(Backend):
     def _flush(self) -> None:
         if self.pending.size() == 0:
             return
-        stamps = {k: t for k, t in self.pending_stamps.items()}
-        self.smoother.update(self.pending, self.pending_values, stamps)
+        self.smoother.update(self.pending, self.pending_values, self.pending_stamps)
         self.pending = self.g.NonlinearFactorGraph()
         self.pending_values = self.g.Values()
         self.pending_stamps = {}

@@ -17,7 +17,7 @@ Then ``strategies: [{name: my_strategy, params: {...}}]`` in an experiment confi
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -71,7 +71,6 @@ class SessionContext:
     body_T_eye: FloatArray
     rate_hz: float
     clock_offset_s: float = 0.0
-    extra: dict[str, Any] = field(default_factory=dict)
 
 
 class Strategy:
@@ -92,10 +91,11 @@ class Strategy:
         self.context = context
 
     def align(self, frame: Frame) -> FloatArray:
-        """The paper's alignment on the newest mocap-derived eye pose."""
+        """The paper's alignment on the newest mocap-derived eye pose (level unless the
+        strategy's params say ``level: false``)."""
         assert frame.latest_world_T_eye is not None
         return align_origin(frame.latest_world_T_eye, frame.origin_T_camera,
-                            level=self.params.level)
+                            level=getattr(self.params, "level", True))
 
     def start(self, frame: Frame) -> FloatArray:
         """The origin when tracking starts (or resumes after ERROR): align at once."""

@@ -37,8 +37,7 @@ class Smoothed(Strategy):
         while_moving: bool = True
         translation_gain: float = 0.1  #: extra correction, fraction of the head's speed
         rotation_gain: float = 0.1  #: extra correction, fraction of the head's turn rate
-        snap_m: float = 0.5  #: apply a correction larger than this at once
-        level: bool = True
+        snap_m: float = 0.5  #: apply a correction larger than this at once (always level)
 
         def __post_init__(self) -> None:
             for key in ("max_translation_mps", "max_rotation_dps", "translation_gain",

@@ -108,6 +108,7 @@ def test_relocalisation_is_detected_within_a_second(name):
     assert len(recoveries) >= 2
     backend = make_backend(name)
     est = _replay(backend, user)
+    checked = 0
     for t in recoveries:
         # a jump large enough to see (> 5 sigma of a measurement) is found within 1 s
         k = np.searchsorted(user.headset.world_T_track.stamps, t)
@@ -115,6 +116,8 @@ def test_relocalisation_is_detected_within_a_second(name):
                               - user.headset.world_T_track.positions[k - 1])
         if step > 0.02:
             assert any(t <= j <= t + 1.0 for j in backend.jumps), (t, backend.jumps)
+            checked += 1
+    assert checked >= 2
     pos, _ = _errors(est, user)
     assert np.median(pos) < 0.003
 

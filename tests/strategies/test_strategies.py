@@ -72,12 +72,11 @@ def test_a_strategy_never_sees_a_sample_before_it_arrives(patrol):
     m = patrol.mocap
     expected = m.arrival_stamps[m.measured]
     t = res.origin_T_camera.stamps
-    error_frames = res.states == State.ERROR
-    # everything that arrived after tracking started was shown (ERROR frames skip steps)
+    # this fixture never enters ERROR (where steps pause), so every sample that arrived
+    # after tracking started was shown exactly once
+    assert not np.any(res.states == State.ERROR)
     shown_window = (expected > t[first_track]) & (expected <= t[-1])
-    assert len(seen) <= shown_window.sum() + 1
-    if not error_frames.any():
-        assert len(seen) == shown_window.sum()
+    assert len(seen) == shown_window.sum()
 
 
 def test_threshold_corrects_exactly_when_the_residual_crosses(patrol):
