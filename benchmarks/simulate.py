@@ -1,5 +1,7 @@
 """How fast the simulator generates data: 10 users x 10 minutes at 100 Hz (goal: about 1 s).
 
+Users of one session are simulated on one thread per core.
+
     python benchmarks/simulate.py [--json]
 
 Prints the median of a few repetitions for a 10-user multi-user session and for ten

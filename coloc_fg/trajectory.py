@@ -26,6 +26,34 @@ FloatArray = geo.FloatArray
 IntArray = np.ndarray
 
 
+_VALIDATION_BLOCK = 8192  # poses checked per block: the temporaries stay in cache
+
+
+def _first_invalid_pose(poses: FloatArray) -> tuple[int, str] | None:
+    """Index and fault of the first pose that is not finite, rigid (last row 0 0 0 1) with a
+    proper rotation; None if all are."""
+    for start in range(0, len(poses), _VALIDATION_BLOCK):
+        block = poses[start:start + _VALIDATION_BLOCK]
+        last = block[:, 3]
+        # NaN and inf fail every comparison, so the cheap checks below also catch them
+        ok = geo.is_rotation(block[:, :3, :3], atol=1e-6)
+        for j in range(3):
+            ok &= np.abs(last[:, j]) <= 1e-9
+            ok &= np.isfinite(block[:, j, 3])
+        ok &= np.abs(last[:, 3] - 1.0) <= 1e-9
+        if not ok.all():
+            k = int(np.argmin(ok))
+            pose = block[k]
+            if not np.all(np.isfinite(pose)):
+                what = "is not finite"
+            elif np.any(np.abs(pose[3] - [0.0, 0.0, 0.0, 1.0]) > 1e-9):
+                what = "has a last row other than (0, 0, 0, 1)"
+            else:
+                what = "is not a proper rotation (orthonormal with determinant +1)"
+            return start + k, what
+    return None
+
+
 @dataclass(frozen=True, eq=False)
 class Trajectory:
     """``parent_T_child`` sampled at ``stamps`` [s]."""
@@ -36,8 +64,24 @@ class Trajectory:
     child: str = "body"
 
     def __post_init__(self) -> None:
-        stamps = np.array(self.stamps, dtype=np.float64, copy=True)
-        poses = np.array(self.poses, dtype=np.float64, copy=True)
+        self._validate_and_freeze(copy=True)
+
+    @classmethod
+    def adopt(cls, stamps: FloatArray, poses: FloatArray, parent: str = "world",
+              child: str = "body") -> Trajectory:
+        """A trajectory that takes over arrays its caller has just made and will not write
+        again: validated like any other, but not copied (they become read-only). Stamps of
+        another trajectory may be shared: they are read-only already."""
+        traj = object.__new__(cls)
+        for name, value in (("stamps", stamps), ("poses", poses), ("parent", parent),
+                            ("child", child)):
+            object.__setattr__(traj, name, value)
+        traj._validate_and_freeze(copy=False)
+        return traj
+
+    def _validate_and_freeze(self, copy: bool) -> None:
+        stamps = np.array(self.stamps, dtype=np.float64, copy=True if copy else None)
+        poses = np.array(self.poses, dtype=np.float64, copy=True if copy else None)
         if stamps.ndim != 1:
             raise TrajectoryError(f"stamps must have shape (N,), got {stamps.shape}")
         if poses.shape != (len(stamps), 4, 4):
@@ -48,27 +92,16 @@ class Trajectory:
         if not np.all(np.isfinite(stamps)):
             bad = int(np.flatnonzero(~np.isfinite(stamps))[0])
             raise TrajectoryError(f"stamp {bad} is not finite ({stamps[bad]})")
-        if not np.all(np.isfinite(poses)):
-            bad = int(np.flatnonzero(~np.all(np.isfinite(poses), axis=(1, 2)))[0])
-            raise TrajectoryError(f"pose {bad} (t = {stamps[bad]:.6f} s) is not finite")
         if len(stamps) > 1 and np.any(np.diff(stamps) < 0):
             bad = int(np.flatnonzero(np.diff(stamps) < 0)[0])
             raise TrajectoryError(
                 f"stamps must be sorted: stamp {bad + 1} ({stamps[bad + 1]:.6f} s) comes "
                 f"before stamp {bad} ({stamps[bad]:.6f} s)"
             )
-        if len(stamps):
-            last_row_bad = np.any(np.abs(poses[:, 3, :] - [0.0, 0.0, 0.0, 1.0]) > 1e-9, axis=1)
-            if np.any(last_row_bad):
-                bad = int(np.flatnonzero(last_row_bad)[0])
-                raise TrajectoryError(f"pose {bad} has a last row other than (0, 0, 0, 1)")
-            ok = geo.is_rotation(poses[:, :3, :3], atol=1e-6)
-            if not np.all(ok):
-                bad = int(np.flatnonzero(~ok)[0])
-                raise TrajectoryError(
-                    f"pose {bad} (t = {stamps[bad]:.6f} s) is not a proper rotation "
-                    "(orthonormal with determinant +1)"
-                )
+        problem = _first_invalid_pose(poses)
+        if problem is not None:
+            bad, what = problem
+            raise TrajectoryError(f"pose {bad} (t = {stamps[bad]:.6f} s) {what}")
         if not self.parent or not self.child:
             raise TrajectoryError("frame names must be non-empty")
         stamps.flags.writeable = False
@@ -195,7 +228,7 @@ class Trajectory:
 
     def inverse(self) -> Trajectory:
         """``child_T_parent``."""
-        return Trajectory(self.stamps, geo.inverse(self.poses), self.child, self.parent)
+        return Trajectory.adopt(self.stamps, geo.inverse(self.poses), self.child, self.parent)
 
     def compose(self, other: Trajectory | np.ndarray, child: str | None = None) -> Trajectory:
         """``parent_T_child @ child_T_x``.
@@ -215,18 +248,20 @@ class Trajectory:
                     f"cannot compose {self.name} with {other.name}: stamps differ "
                     "(interpolate one at the other's stamps first)"
                 )
-            return Trajectory(self.stamps, self.poses @ other.poses, self.parent, other.child)
+            return Trajectory.adopt(self.stamps, self.poses @ other.poses, self.parent,
+                                    other.child)
         transform = np.asarray(other, dtype=float)
         if transform.shape != (4, 4):
             raise TrajectoryError(f"a constant transform must be (4, 4), got {transform.shape}")
-        return Trajectory(self.stamps, self.poses @ transform, self.parent, child or self.child)
+        return Trajectory.adopt(self.stamps, self.poses @ transform, self.parent,
+                                child or self.child)
 
     def premultiply(self, transform: ArrayLike, parent: str) -> Trajectory:
         """``new_parent_T_parent @ parent_T_child`` for one constant (4, 4) transform."""
         transform = np.asarray(transform, dtype=float)
         if transform.shape != (4, 4):
             raise TrajectoryError(f"a constant transform must be (4, 4), got {transform.shape}")
-        return Trajectory(self.stamps, transform @ self.poses, parent, self.child)
+        return Trajectory.adopt(self.stamps, transform @ self.poses, parent, self.child)
 
     def leveled(self) -> Trajectory:
         """Position and yaw only (roll = pitch = 0)."""
@@ -257,7 +292,7 @@ class Trajectory:
         t0, t1 = src.stamps[idx], src.stamps[idx + 1]
         alpha = (q - t0) / (t1 - t0)
         poses = geo.interpolate_pairs(src.poses[idx], src.poses[idx + 1], alpha)
-        return Trajectory(query, poses, self.parent, self.child)
+        return Trajectory.adopt(query.copy(), poses, self.parent, self.child)
 
     def resample(self, rate_hz: float, t_start: float | None = None) -> Trajectory:
         """Samples every ``1 / rate_hz`` [s] over the covered span."""

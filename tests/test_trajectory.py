@@ -24,6 +24,43 @@ def test_validation_errors_name_the_problem():
         Trajectory([0.0, 1.0, 2.0], refl)
     with pytest.raises(TrajectoryError, match="not finite"):
         Trajectory([0.0, np.inf, 2.0], eye)
+    row = eye.copy()
+    row[1, 3, 2] = 0.5
+    with pytest.raises(TrajectoryError, match="pose 1 .*last row"):
+        Trajectory([0.0, 1.0, 2.0], row)
+
+
+def test_validation_finds_the_first_bad_pose_of_a_long_trajectory():
+    """Poses are checked in blocks: the first fault is found wherever it lies."""
+    n = 20000  # more than two blocks
+    poses = np.tile(np.eye(4), (n, 1, 1))
+    stamps = np.arange(n) / 100.0
+    for index, value, what in [((17000, 1, 3), np.inf, "not finite"),
+                               ((9000, 3, 3), np.nan, "not finite"),
+                               ((16385, 0, 1), 0.01, "proper rotation"),
+                               ((8192, 3, 0), 1e-6, "last row")]:
+        bad = poses.copy()
+        bad[index] = value
+        bad[19999, 0, 0] = -1.0  # a later fault does not hide the first
+        with pytest.raises(TrajectoryError, match=f"pose {index[0]} .*{what}"):
+            Trajectory(stamps, bad)
+        with pytest.raises(TrajectoryError, match=f"pose {index[0]} "):
+            Trajectory.adopt(stamps.copy(), bad)
+
+
+def test_adopt_takes_over_without_copying():
+    poses = np.tile(np.eye(4), (3, 1, 1))
+    stamps = np.array([0.0, 1.0, 2.0])
+    traj = Trajectory.adopt(stamps, poses, "a", "b")
+    assert traj.poses is poses and traj.stamps is stamps
+    with pytest.raises(ValueError):
+        poses[0, 0, 3] = 1.0  # the caller's arrays are read-only now
+    assert (traj.parent, traj.child) == ("a", "b")
+    # results of operations are adopted, and still immutable
+    inv = traj.inverse()
+    assert inv.stamps is traj.stamps
+    with pytest.raises(ValueError):
+        inv.poses[0, 0, 3] = 1.0
 
 
 def test_immutable_and_copies_input():

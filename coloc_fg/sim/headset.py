@@ -83,17 +83,21 @@ class HeadsetRecording:
     loss_intervals: FloatArray  #: truth: (K, 2) start and end of each tracking loss [s]
 
 
-def _noise_poses(poses: FloatArray, rng: np.random.Generator, pos_m: float, rot_deg: float
-                 ) -> FloatArray:
-    """``poses @ [dR, dt]`` with dR, dt white noise in the child frame."""
-    n = len(poses)
+def _noise_poses(rot: FloatArray, pos: FloatArray, rng: np.random.Generator, pos_m: float,
+                 rot_deg: float) -> FloatArray:
+    """Poses ``[rot, pos] @ [dR, dt]``: white noise dR, dt in the child frame. The position
+    noise is isotropic, so ``rot @ dt`` has the distribution of dt and is drawn as such."""
+    n = len(rot)
     d_rot = Rotation.from_rotvec(rng.normal(0, np.radians(rot_deg), (n, 3))).as_matrix()
-    d_pos = rng.normal(0, pos_m, (n, 3))
-    out = np.empty_like(poses)
-    np.matmul(poses[:, :3, :3], d_rot, out=out[:, :3, :3])
-    out[:, :3, 3] = poses[:, :3, 3] + np.einsum("nij,nj->ni", poses[:, :3, :3], d_pos)
-    out[:, 3] = poses[:, 3]
+    out = np.empty((n, 4, 4))
+    np.matmul(rot, d_rot, out=out[:, :3, :3])
+    out[:, :3, 3] = pos + rng.normal(0, pos_m, (n, 3))
+    out[:, 3] = (0.0, 0.0, 0.0, 1.0)
     return out
+
+
+def _rot_pos(poses: FloatArray) -> tuple[FloatArray, FloatArray]:
+    return poses[:, :3, :3], poses[:, :3, 3]
 
 
 def simulate_headset(
@@ -150,26 +154,29 @@ def simulate_headset(
     rz_inv = geo.rot_z(-psi)
     pos = ideal[0, :3, 3] + np.cumsum(np.einsum("nij,nj->ni", rz_inv, dp), axis=0) + b
     rot = rz_inv @ ideal[:, :3, :3]
-    clean = geo.make_pose(rot, pos)
-    world_T_track = world_T_eye @ geo.inverse(clean)
+    # the clean report is [rot, pos];
+    # world_T_track = world_T_eye @ inverse(clean) = world_T_track0 @ [Rz(psi), d] with
+    # d = ideal position - Rz(psi) @ clean position: a level pose, built without 4x4 products
+    d = ideal[:, :3, 3] - np.einsum("nji,nj->ni", rz_inv, pos)  # rz_inv transposed: Rz(psi)
+    world_T_track = geo.pose_from_xyz_yaw(geo.transform_points(world_T_track0, d), yaw0 + psi)
 
-    reported = _noise_poses(clean, rng, model.noise_pos_m, model.noise_rot_deg)
+    reported = _noise_poses(rot, pos, rng, model.noise_pos_m, model.noise_rot_deg)
     if not np.all(tracked):
         # frozen position while lost: the last tracked one
         last = np.maximum.accumulate(np.where(tracked, np.arange(n), 0))
         reported[:, :3, 3] = reported[last, :3, 3]
     track_T_world = geo.inverse(world_T_track)
     hands = [
-        _noise_poses(track_T_world @ h, rng, model.controller_noise_pos_m,
+        _noise_poses(*_rot_pos(track_T_world @ h), rng, model.controller_noise_pos_m,
                      model.controller_noise_rot_deg)
         for h in (world_T_lhand, world_T_rhand)
     ]
     return HeadsetRecording(
-        track_T_eye=Trajectory(stamps, reported, "track", "eye"),
-        track_T_lhand=Trajectory(stamps, hands[0], "track", "lhand"),
-        track_T_rhand=Trajectory(stamps, hands[1], "track", "rhand"),
+        track_T_eye=Trajectory.adopt(stamps, reported, "track", "eye"),
+        track_T_lhand=Trajectory.adopt(stamps, hands[0], "track", "lhand"),
+        track_T_rhand=Trajectory.adopt(stamps, hands[1], "track", "rhand"),
         tracked=tracked,
-        world_T_track=Trajectory(stamps, world_T_track, "world", "track"),
+        world_T_track=Trajectory.adopt(stamps, world_T_track, "world", "track"),
         yaw_drift_rad=psi,
         pos_drift_m=b,
         recovery_stamps=np.array(recoveries),

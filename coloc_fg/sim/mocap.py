@@ -14,6 +14,7 @@ samples lost in bursts of about 0.2 s, one outlier (marker swap) in 5000 samples
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -90,19 +91,25 @@ def _dropout_mask(n: int, dt: float, fraction: float, mean_s: float,
 
 def simulate_mocap(
     stamps: FloatArray,
-    world_T_eye: Trajectory,
+    world_T_eye: Trajectory | Callable[[FloatArray], FloatArray],
     body_T_eye: FloatArray,
     model: MocapModel,
     rng: np.random.Generator,
     body: str = "body",
 ) -> MocapStream:
-    """Mocap samples of the body carrying ``body_T_eye`` over the span of ``stamps``."""
+    """Mocap samples of the body carrying ``body_T_eye`` over the span of ``stamps``.
+
+    ``world_T_eye`` is the eye's truth: a trajectory (interpolated at the capture times) or a
+    function from capture times to poses (the simulator's own motion model).
+    """
     phase = rng.uniform(0, 1.0 / model.rate_hz)
     t0, t1 = stamps[0], stamps[-1]
     capture = t0 + phase + np.arange(int(np.floor((t1 - t0 - phase) * model.rate_hz)) + 1) \
         / model.rate_hz
     n = len(capture)
-    truth = world_T_eye.interpolate(capture).poses @ geo.inverse(body_T_eye)
+    eye = (world_T_eye.interpolate(capture).poses if isinstance(world_T_eye, Trajectory)
+           else world_T_eye(capture))
+    truth = eye @ geo.inverse(body_T_eye)
     noise = geo.make_pose(
         Rotation.from_rotvec(rng.normal(0, np.radians(model.noise_rot_deg), (n, 3))).as_matrix(),
         rng.normal(0, model.noise_pos_m, (n, 3)),

@@ -327,15 +327,20 @@ def path_duration(segments: list[Segment]) -> float:
 
 def sample_path(segments: list[Segment], stamps: FloatArray, reach_s: float = 0.7
                 ) -> PlanarPath:
-    """Evaluate the segments on ``stamps`` [s] (from 0); past the end the last pose holds."""
+    """Evaluate the segments on sorted ``stamps`` [s] (from 0); past the end the last pose
+    holds."""
+    if np.any(np.diff(stamps) < 0):
+        raise ValueError("sample_path needs sorted stamps")
     starts = np.cumsum([0.0] + [s.duration for s in segments])
     idx = np.clip(np.searchsorted(starts, stamps, side="right") - 1, 0, len(segments) - 1)
     xy = np.zeros((len(stamps), 2))
     heading = np.zeros(len(stamps))
     speed = np.zeros(len(stamps))
     reach = np.zeros(len(stamps))
-    for k in np.unique(idx):
-        sel = idx == k
+    # stamps are sorted, so each segment covers one contiguous run of them
+    bounds = np.searchsorted(idx, np.arange(len(segments) + 1), side="left")
+    for k in np.flatnonzero(np.diff(bounds)):
+        sel = slice(bounds[k], bounds[k + 1])
         seg = segments[k]
         tau = stamps[sel] - starts[k]
         xy[sel], heading[sel], speed[sel] = seg.sample(tau)
@@ -357,13 +362,41 @@ def _smooth_noise(stamps: FloatArray, rng: np.random.Generator, amplitude: float
     return np.sum(amps * np.sin(2 * np.pi * freqs * stamps[:, None] + phases), axis=1)
 
 
+def _eye_pose(neck: FloatArray, yaw: FloatArray, pitch: FloatArray, roll: FloatArray,
+              neck_to_eye: FloatArray) -> FloatArray:
+    """World poses of the eye, which sits at ``neck_to_eye`` in the rotated head."""
+    rot = geo.euler_zyx(yaw, pitch, roll)
+    return geo.make_pose(rot, neck + rot @ neck_to_eye)
+
+
 @dataclass(frozen=True)
 class BodyMotion:
-    """Ground-truth poses on the time grid, in the world frame."""
+    """Ground-truth poses on the time grid, in the world frame, and the smooth signals the
+    eye pose is made of (neck position, head yaw/pitch/roll), to evaluate it between frames."""
 
     world_T_eye: FloatArray
     world_T_lhand: FloatArray
     world_T_rhand: FloatArray
+    stamps: FloatArray
+    neck: FloatArray  #: (N, 3) [m]
+    yaw_pitch_roll: FloatArray  #: (N, 3) [rad], yaw unwrapped
+    neck_to_eye: FloatArray  #: (3,) [m]
+
+    def eye_at(self, stamps: FloatArray) -> FloatArray:
+        """Eye poses (M, 4, 4) at ``stamps`` within the grid: the signals interpolated linearly,
+        then composed (exact to second order in the frame interval, and far cheaper than
+        interpolating the poses)."""
+        stamps = np.asarray(stamps, dtype=float)
+        if len(stamps) and (stamps.min() < self.stamps[0] or stamps.max() > self.stamps[-1]):
+            raise ValueError(f"eye_at: stamps must lie within [{self.stamps[0]}, "
+                             f"{self.stamps[-1]}] s")
+
+        def interp(signal: FloatArray) -> list[FloatArray]:
+            return [np.interp(stamps, self.stamps, signal[:, k]) for k in range(3)]
+
+        yaw, pitch, roll = interp(self.yaw_pitch_roll)
+        neck = np.column_stack(interp(self.neck))
+        return _eye_pose(neck, yaw, pitch, roll, self.neck_to_eye)
 
 
 def head_and_hands(path: PlanarPath, eye_height_m: float, w: WalkParams,
@@ -392,23 +425,26 @@ def head_and_hands(path: PlanarPath, eye_height_m: float, w: WalkParams,
     roll = w.roll_rad * gait * np.sin(np.pi * steps)
     if w.look_roll_rad > 0:
         roll = roll + _smooth_noise(t, rng, w.look_roll_rad, 0.1, 0.5, 3)
-    rot = geo.euler_zyx(yaw, pitch, roll)
     neck = np.column_stack([neck_xy, neck_z])
-    eye_pos = neck + rot @ neck_to_eye
-    world_T_eye = geo.make_pose(rot, eye_pos)
+    world_T_eye = _eye_pose(neck, yaw, pitch, roll, neck_to_eye)
 
     # controllers: relative to the torso (heading only), swinging opposite to each other
-    torso = geo.pose_from_xyz_yaw(np.column_stack([path.xy, np.full(len(t), eye_height_m)]),
-                                  heading)
+    # (world_T_torso @ torso_T_hand, written out: the torso is level, the hands point down)
+    torso_xyz = np.column_stack([path.xy, np.full(len(t), eye_height_m)])
     swing = 0.06 * gait * np.sin(np.pi * steps)
-    hand_rot = geo.euler_zyx(0.0, np.radians(30.0), 0.0)  # pointing a little down
-    r_local = np.column_stack([0.22 + swing, np.full(len(t), -0.2), np.full(len(t), -0.5)])
-    l_local = np.column_stack([0.22 - swing, np.full(len(t), 0.2), np.full(len(t), -0.5)])
-    world_T_rhand = torso @ geo.make_pose(hand_rot, r_local)
-    world_T_lhand = torso @ geo.make_pose(hand_rot, l_local)
+    hand_rot = geo.euler_zyx(heading, np.radians(30.0), 0.0)  # pointing a little down
+
+    def hand(forward: FloatArray, lateral: float) -> FloatArray:
+        return geo.make_pose(hand_rot, torso_xyz + np.column_stack(
+            [forward * fwd[:, 0] + lateral * left[:, 0], forward * fwd[:, 1]
+             + lateral * left[:, 1], np.full(len(t), -0.5)]))
+
+    world_T_rhand = hand(0.22 + swing, -0.2)
+    world_T_lhand = hand(0.22 - swing, 0.2)
     if contact_points is not None and np.any(path.reach > 0):
         a = path.reach[:, None]
         rpos = world_T_rhand[:, :3, 3] * (1 - a) + contact_points * a
         world_T_rhand = world_T_rhand.copy()
         world_T_rhand[:, :3, 3] = rpos
-    return BodyMotion(world_T_eye, world_T_lhand, world_T_rhand)
+    return BodyMotion(world_T_eye, world_T_lhand, world_T_rhand, t, neck,
+                      np.column_stack([np.unwrap(yaw), pitch, roll]), neck_to_eye)

@@ -10,6 +10,8 @@ depends on nothing but its arguments.
 from __future__ import annotations
 
 import math
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -96,13 +98,14 @@ def _single_user_segments(name: str, cfg: SimConfig) -> list[mo.Segment]:
 
 
 def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 0,
-             body_T_eye: list[FloatArray] | None = None, user_seeds: list[int] | None = None
-             ) -> Scenario:
+             body_T_eye: list[FloatArray] | None = None, user_seeds: list[int] | None = None,
+             workers: int | None = None) -> Scenario:
     """Simulate one run of scenario ``name`` (one of :data:`SCENARIOS`, or ``calibration``).
 
     ``body_T_eye`` fixes the users' mocap offsets (else drawn per user), and ``user_seeds``
     the seeds of the users' eye heights and offsets (else from the run's seed): a calibration
-    recording and a session of the same user share them.
+    recording and a session of the same user share them. Users are simulated on ``workers``
+    threads (default: one per core); the result does not depend on it.
     """
     cfg = cfg or SimConfig()
     if name not in _SEED_INDEX:
@@ -129,8 +132,8 @@ def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 
     walk = cfg.walk
     if name == CALIBRATION:
         walk = mo.WalkParams(**{**walk.__dict__, **mo.CALIBRATION_LOOK})
-    users = []
-    for i, user_ss in enumerate(ss.spawn(n_users + 1)[1:]):
+
+    def make_user(i: int, user_ss: np.random.SeedSequence) -> SimUser:
         rng = np.random.default_rng(user_ss)
         person = rng if user_seeds is None else np.random.default_rng([user_seeds[i], i])
         height = person.uniform(*cfg.eye_height_m)
@@ -141,19 +144,29 @@ def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 
                                   np.sin(np.pi + 2 * np.pi * i / n_users)])
             contact = np.tile(np.r_[0.04 * direction, 1.25], (len(stamps), 1))
         body = mo.head_and_hands(planar, height, walk, rng, contact)
-        world_T_eye = Trajectory(stamps, body.world_T_eye, "world", "eye")
+        world_T_eye = Trajectory.adopt(stamps, body.world_T_eye, "world", "eye")
         drawn = cfg.mocap.draw_offset(person)
         offset = drawn if body_T_eye is None else np.asarray(body_T_eye[i], dtype=float)
         truth = UserTruth(
             world_T_eye=world_T_eye,
-            world_T_lhand=Trajectory(stamps, body.world_T_lhand, "world", "lhand"),
-            world_T_rhand=Trajectory(stamps, body.world_T_rhand, "world", "rhand"),
+            world_T_lhand=Trajectory.adopt(stamps, body.world_T_lhand, "world", "lhand"),
+            world_T_rhand=Trajectory.adopt(stamps, body.world_T_rhand, "world", "rhand"),
             body_T_eye=offset,
             eye_height_m=float(height),
         )
         headset = simulate_headset(stamps, body.world_T_eye, body.world_T_lhand,
                                    body.world_T_rhand, cfg.headset, rng)
-        mocap = simulate_mocap(stamps, world_T_eye, offset, cfg.mocap, rng,
+        mocap = simulate_mocap(stamps, body.eye_at, offset, cfg.mocap, rng,
                                body=f"user{i + 1}")
-        users.append(SimUser(f"user{i + 1}", truth, headset, mocap))
+        return SimUser(f"user{i + 1}", truth, headset, mocap)
+
+    # every user draws from a generator of its own, so they can be made in parallel: numpy
+    # releases the GIL on large arrays, and the result does not depend on the order
+    user_seqs = ss.spawn(n_users + 1)[1:]
+    workers = min(n_users, workers or os.cpu_count() or 1)
+    if workers > 1:
+        with ThreadPoolExecutor(workers) as pool:
+            users = list(pool.map(make_user, range(n_users), user_seqs))
+    else:
+        users = [make_user(i, seq) for i, seq in enumerate(user_seqs)]
     return Scenario(name, run, seed, cfg.rate_hz, users, fist)

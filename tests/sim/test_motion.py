@@ -117,3 +117,25 @@ def test_n_users_and_rate_are_configurable():
 def test_duration_option_cuts_exactly():
     sc = simulate("line", SimConfig(duration_s=600.0), seed=0)
     assert sc.users[0].truth.world_T_eye.duration == pytest.approx(600.0)
+
+
+def test_eye_between_frames_follows_the_motion_model():
+    """``BodyMotion.eye_at`` (used for the mocap's capture instants) equals the motion model
+    evaluated on a 10x finer grid, as closely as SLERP between the frames does."""
+    from coloc_fg.sim import motion as mo
+    from coloc_fg.trajectory import Trajectory
+
+    w = mo.WalkParams(**{**mo.WalkParams().__dict__, **mo.CALIBRATION_LOOK})
+    segments = mo.calibration_path(2, w)
+    coarse, fine = np.arange(3000) / 100.0, np.arange(30000) / 1000.0
+    body = mo.head_and_hands(mo.sample_path(segments, coarse), 1.7, w, np.random.default_rng(0))
+    ref = mo.head_and_hands(mo.sample_path(segments, fine), 1.7, w, np.random.default_rng(0))
+    q = fine[fine <= coarse[-1]]
+    slerp = Trajectory(coarse, body.world_T_eye).interpolate(q).poses
+    for poses in (body.eye_at(q), slerp):
+        d = geo.inverse(ref.world_T_eye[: len(q)]) @ poses
+        assert np.abs(d[:, :3, 3]).max() < 2e-4  # 0.2 mm (the step phase differs slightly)
+        assert np.degrees(geo.rotation_angle(d)).max() < 0.01
+    np.testing.assert_allclose(body.eye_at(coarse), body.world_T_eye, atol=1e-12)
+    with pytest.raises(ValueError, match="within"):
+        body.eye_at([coarse[-1] + 0.01])

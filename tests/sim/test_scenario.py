@@ -1,0 +1,22 @@
+"""Scenarios: users made on threads give exactly what one thread gives."""
+
+import numpy as np
+
+from coloc_fg.sim import SimConfig, simulate
+
+
+def test_threads_do_not_change_the_result():
+    cfg = SimConfig(n_users=3, cycles=1)
+    serial = simulate("multi_user", cfg, seed=5, workers=1)
+    threaded = simulate("multi_user", cfg, seed=5, workers=3)
+    for a, b in zip(serial.users, threaded.users, strict=True):
+        assert a.name == b.name
+        np.testing.assert_array_equal(a.truth.world_T_eye.poses, b.truth.world_T_eye.poses)
+        np.testing.assert_array_equal(a.truth.body_T_eye, b.truth.body_T_eye)
+        np.testing.assert_array_equal(a.headset.track_T_rhand.poses,
+                                      b.headset.track_T_rhand.poses)
+        np.testing.assert_array_equal(a.mocap.poses, b.mocap.poses)
+        np.testing.assert_array_equal(a.mocap.arrival_stamps, b.mocap.arrival_stamps)
+    # and the users differ from one another
+    assert not np.allclose(serial.users[0].headset.track_T_eye.poses,
+                           serial.users[1].headset.track_T_eye.poses)
