@@ -13,6 +13,7 @@ Alignment modes for ATE (``est`` is moved onto ``ref``):
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
 
@@ -282,13 +283,30 @@ def _latency_signal(traj: Trajectory, grid: FloatArray, kind: str, cutoff_hz: fl
     return sig - sig[~bad].mean(axis=0) if np.any(~bad) else sig, ~bad
 
 
-def _fourier_shift(x: FloatArray, shift_s: float, dt: float) -> FloatArray:
-    """x(t + shift_s) by a band-limited (all-pass) shift; zero-padded against wrap-around."""
+def _fourier_shifter(x: FloatArray, max_shift_s: float, dt: float
+                     ) -> Callable[[float], FloatArray]:
+    """``shift(s)`` = x(t + s) for |s| <= ``max_shift_s``: a band-limited (all-pass) shift,
+    zero-padded against wrap-around, with the spectrum computed once. Whole frames are an
+    exact index shift (what the Fourier shift gives then, without the transforms)."""
     n = len(x)
-    n_fft = 1 << int(np.ceil(np.log2(n + 2 * abs(shift_s) / dt + 64)))
+    n_fft = 1 << int(np.ceil(np.log2(n + 2 * max_shift_s / dt + 64)))
     freqs = np.fft.rfftfreq(n_fft, dt)
-    spec = np.fft.rfft(x, n=n_fft, axis=0) * np.exp(2j * np.pi * freqs * shift_s)[:, None]
-    return np.fft.irfft(spec, n=n_fft, axis=0)[:n]
+    spec = np.fft.rfft(x, n=n_fft, axis=0)
+
+    def shift(shift_s: float) -> FloatArray:
+        frames = shift_s / dt
+        k = int(round(frames))
+        if abs(frames - k) < 1e-9:
+            out = np.zeros_like(x)
+            if k >= 0:
+                out[:n - k] = x[k:]
+            else:
+                out[-k:] = x[:n + k]
+            return out
+        phase = np.exp(2j * np.pi * freqs * shift_s)[:, None]
+        return np.fft.irfft(spec * phase, n=n_fft, axis=0)[:n]
+
+    return shift
 
 
 def estimate_latency(
@@ -342,13 +360,14 @@ def estimate_latency(
     b, ok_b = _latency_signal(dly, grid, signal, cutoff_hz, max_gap_s)
     inner = np.zeros(len(grid), dtype=bool)
     inner[max_lag + 1: len(grid) - max_lag - 1] = True
+    shifted = _fourier_shifter(b, (max_lag + 1) * frame_s, frame_s)
 
     def cost(lag_s: float) -> tuple[float, float]:
         k = int(round(lag_s / frame_s))
         use = inner & ok_a & np.roll(ok_b, -k)
         if use.sum() < 10:
             return np.inf, 0.0
-        bs = _fourier_shift(b, lag_s, frame_s)[use]
+        bs = shifted(lag_s)[use]
         aa = a[use]
         if signal == "angular_velocity":
             u, _, vt = np.linalg.svd(bs.T @ aa)

@@ -46,14 +46,18 @@ class BatchParams:
     # then also cover the drift within a keyframe
     keyframe_s: float = 0.3
     meas_pos_m: float = 0.0015  #: sigma of a sample's pose error, translation [m]
-    meas_rot_deg: float = 0.2  #: ... rotation [deg]
+    meas_rot_deg: float = 0.1  #: ... rotation [deg] (the mocap's own rotation noise)
     robust: str = "huber"
-    level_sigma_deg: float = 0.01
+    level_sigma_deg: float = 0.01  #: roll and pitch of each segment's first alignment, sigma
+    #: change of roll and pitch between keyframes: the tilt between two gravity-aligned
+    #: frames does not drift, and letting it wander along a long chain (0.01 deg a step over
+    #: hundreds of steps) absorbs what the samples say about body_T_eye
+    tilt_step_deg: float = 1e-4
     max_iterations: int = 8
     tolerance: float = 1e-5  #: stop when the error falls by less than this fraction
     offset_step_s: float = 0.0005  #: spacing of the offsets tried around the best [s]
     max_samples: int = 8000  #: longer recordings use an even subset of their samples
-    jump_m: float = 0.02  #: alignment change between keyframes that breaks the chain [m]
+    jump_m: float = 0.02  #: eye moved by consecutive keyframes' alignments: a break [m]
     jump_deg: float = 0.5  #: ... or [deg]
     first_pass_jump_scale: float = 2.5  #: looser while body_T_eye is still the initial guess
 
@@ -76,7 +80,20 @@ def _keys():
     return gtsam.symbol("x", 0), (lambda k: gtsam.symbol("a", k))
 
 
-def _build(a, b, stamps, params: BatchParams, drift: DriftModel, x0):
+def _run_medians(values: np.ndarray, bounds: np.ndarray) -> np.ndarray:
+    """Median of each run ``values[bounds[i]:bounds[i + 1]]`` (all runs at once)."""
+    counts = np.diff(bounds)
+    offsets = np.arange(counts.max())
+    index = bounds[:-1, None] + offsets
+    table = np.where(offsets < counts[:, None], values[np.minimum(index, len(values) - 1)],
+                     np.nan)
+    return np.nanmedian(table, axis=1)
+
+
+def _build(a, b, stamps, params: BatchParams, drift: DriftModel, x0,
+           init: dict[int, np.ndarray] | None = None):
+    """The graph of the paired samples; ``init`` optionally starts keyframes (by index)
+    from a previous solution instead of their samples' medians."""
     import gtsam
 
     kx, ka = _keys()
@@ -111,38 +128,46 @@ def _build(a, b, stamps, params: BatchParams, drift: DriftModel, x0):
     for j in range(len(a)):
         graph.add(factor(a[j], b[j], ka(remap[kidx[j]])))
     lvl = np.radians(params.level_sigma_deg)
-    # the alignment each keyframe's samples imply (with the initial offset), to find jumps
-    implied = a @ x0 @ geo.inverse(b)
-    yaw_all = np.unwrap(geo.yaw_of(implied))
-
-    def robust_mean(sel: np.ndarray) -> np.ndarray:  # medians: marker swaps do not count
-        return geo.pose_from_xyz_yaw(np.median(implied[sel, :3, 3], axis=0),
-                                     float(np.median(yaw_all[sel])))
-
-    means = {k: robust_mean(kidx == k) for k in used}
-    breaks = 0
+    # per keyframe (stamps are sorted, so each is one run of samples): the alignment its
+    # samples imply with the initial offset, by medians (marker swaps do not count), to find
+    # jumps and to start from; and where the eye was, for the drift's covariance. The yaw
+    # comes first, then every sample's translation with that one yaw: a sample's yaw noise
+    # swings its own translation by the lever of the eye's distance from the tracking origin
+    # (metres), so translations and yaws taken from different samples would not agree
+    first = np.searchsorted(kidx, used)
+    bounds = np.r_[first, len(kidx)]
+    eye_world = (a @ x0)[:, :3, 3]
+    eye_track = b[:, :3, 3]
+    yaw_all = np.unwrap(geo.yaw_of(a @ x0 @ geo.inverse(b)))
+    med_yaw = _run_medians(yaw_all, bounds)
+    per_sample_yaw = np.repeat(med_yaw, np.diff(bounds))
+    trans = eye_world - np.einsum("nij,nj->ni", geo.rot_z(per_sample_yaw), eye_track)
+    med_xyz = np.column_stack([_run_medians(trans[:, i], bounds) for i in range(3)])
+    means = geo.pose_from_xyz_yaw(med_xyz, med_yaw)
+    cams = np.add.reduceat(eye_track, first, axis=0) / np.diff(bounds)[:, None]
+    # the distance the eye walked (the drift grows with it): path length along the samples,
+    # at each keyframe's mean instant; the chord between keyframes would miss the sway
+    path = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(eye_track, axis=0), axis=1))]
+    walked = np.add.reduceat(path, first) / np.diff(bounds)
+    # a jump: where the eye would appear moves, between consecutive keyframes' alignments
+    moved = np.linalg.norm(geo.transform_points(means[1:], cams[1:])
+                           - geo.transform_points(means[:-1], cams[1:]), axis=1)
+    jumps = np.r_[False, (moved > params.jump_m)
+                  | (np.degrees(np.abs(np.diff(med_yaw))) > params.jump_deg)]
+    init = init or {}
+    level_prior = gtsam.noiseModel.Diagonal.Sigmas(np.array([lvl, lvl, 10.0, 10.0, 10.0, 10.0]))
+    tilt = np.radians(params.tilt_step_deg)
     for i, k in enumerate(used):
-        sel = kidx == k
-        values.insert(ka(i), gtsam.Pose3(means[k]))
-        jump = False
-        if i > 0:
-            d = geo.inverse(means[used[i - 1]]) @ means[k]
-            jump = (np.linalg.norm(d[:3, 3]) > params.jump_m
-                    or np.degrees(geo.rotation_angle(d)) > params.jump_deg)
-            breaks += jump
-        if i == 0 or jump:
-            graph.add(gtsam.PriorFactorPose3(ka(i), gtsam.Pose3(means[k]),
-                                             gtsam.noiseModel.Diagonal.Sigmas(np.array(
-                                                 [lvl, lvl, 10.0, 10.0, 10.0, 10.0]))))
+        values.insert(ka(i), gtsam.Pose3(init.get(int(k), means[i])))
+        if i == 0 or jumps[i]:
+            graph.add(gtsam.PriorFactorPose3(ka(i), gtsam.Pose3(means[i]), level_prior))
             continue
-        cam = b[sel, :3, 3].mean(axis=0)
         dt = (k - used[i - 1]) * params.keyframe_s
-        prev_cam = b[kidx == used[i - 1], :3, 3]
-        ds = float(np.linalg.norm(cam - prev_cam.mean(axis=0)))
-        cov = drift.covariance_tangent(dt, ds, cam, lvl)
+        ds = float(walked[i] - walked[i - 1])
+        cov = drift.covariance_tangent(dt, ds, cams[i], tilt)
         graph.add(gtsam.BetweenFactorPose3(ka(i - 1), ka(i), gtsam.Pose3(),
                                            gtsam.noiseModel.Gaussian.Covariance(cov)))
-    return graph, values, used, breaks
+    return graph, values, used, int(jumps.sum())
 
 
 def _solve(graph, values, max_iterations: int, tolerance: float):
@@ -181,12 +206,18 @@ def calibrate_graph(track_T_eye: Trajectory, world_T_body: Trajectory,
     keyframe_s = max(params.keyframe_s, 5.0 * base_stride / rate)
     params = dataclasses.replace(params, keyframe_s=keyframe_s)
 
-    def solve_at(d: float, stride: int = 1):
+    def solve_at(d: float, stride: int = 1, start=None, iterations: int | None = None):
+        """Solve with the samples paired at clock offset ``d``, starting from the solution
+        ``start`` (a previous return value) if given."""
         st, aa, bb = pair_poses(track_T_eye, world_T_body, d)
         step = stride * base_stride
         st, aa, bb = st[::step], aa[::step], bb[::step]
-        graph, values, used, breaks = _build(aa, bb, st, params, drift, state["x"])
-        values, err = _solve(graph, values, params.max_iterations, params.tolerance)
+        init = None
+        if start is not None:
+            init = {int(k): start[2].atPose3(ka(i)).matrix() for i, k in enumerate(start[3])}
+        graph, values, used, breaks = _build(aa, bb, st, params, drift, state["x"], init)
+        values, err = _solve(graph, values, iterations or params.max_iterations,
+                             params.tolerance)
         return err / len(aa), graph, values, used, (st, aa, bb), breaks
 
     kx, ka = _keys()
@@ -198,17 +229,18 @@ def calibrate_graph(track_T_eye: Trajectory, world_T_body: Trajectory,
     first = solve_at(offset)
     state["x"] = first[2].atPose3(kx).matrix()
     params = tight
-    best = solve_at(offset)
+    best = solve_at(offset, start=first)
     if refine_offset and clock_offset_s is None:
-        # the offset's parabola from every third sample (its minimum, not its value,
-        # matters), then one full solve there
+        # the offset's parabola from every third sample, two Gauss-Newton steps from the
+        # solution at the best offset (its minimum, not its value, matters, and offsets a
+        # millisecond apart barely move the solution), then one full solve there
         h = params.offset_step_s
         ds = offset + h * np.array([-2.0, -1.0, 0.0, 1.0, 2.0])
-        errs = [solve_at(d, stride=3)[0] for d in ds]
+        errs = [solve_at(d, stride=3, start=best, iterations=2)[0] for d in ds]
         c2, c1, _ = np.polyfit(ds - offset, errs, 2)
         if c2 > 0:
             step = float(np.clip(-c1 / (2 * c2), -2 * h, 2 * h))
-            candidate = solve_at(offset + step)
+            candidate = solve_at(offset + step, start=best)
             if candidate[0] <= best[0]:
                 offset, best = offset + step, candidate
     _, graph, values, used, (st, aa, bb), breaks = best
