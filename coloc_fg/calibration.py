@@ -102,8 +102,23 @@ def pair_poses(
 
 
 def estimate_clock_offset(track_T_eye: Trajectory, world_T_body: Trajectory,
-                          max_offset_s: float = 0.5) -> float:
-    """Mocap clock minus headset clock [s], by cross-correlating the two motions."""
+                          max_offset_s: float = 0.5, max_span_s: float | None = None) -> float:
+    """Mocap clock minus headset clock [s], by cross-correlating the two motions.
+
+    With ``max_span_s``, a longer recording is cut to the window of that length in which the
+    headset turns most (the signal is its angular velocity), which costs a fraction of the
+    whole and is as good for a constant offset.
+    """
+    if max_span_s is not None and track_T_eye.duration > max_span_s:
+        stamps = track_T_eye.stamps
+        turned = np.r_[0.0, np.cumsum(geo.rotation_angle(
+            np.swapaxes(track_T_eye.rotations[:-1], 1, 2) @ track_T_eye.rotations[1:]))]
+        end = np.searchsorted(stamps, stamps + max_span_s, side="right") - 1
+        start = int(np.argmax(turned[end] - turned))
+        t0, t1 = stamps[start], stamps[end[start]]
+        track_T_eye = track_T_eye[(stamps >= t0) & (stamps <= t1)]
+        mocap = world_T_body.stamps
+        world_T_body = world_T_body[(mocap >= t0 - max_offset_s) & (mocap <= t1 + max_offset_s)]
     return estimate_latency(track_T_eye, world_T_body, max_lag_s=max_offset_s).latency_s
 
 

@@ -6,23 +6,30 @@ The graph (gtsam):
 - one unknown ``X = body_T_eye`` shared by the whole recording;
 - a chain of keyframes ``A_k = world_T_track(t_k)`` every ``keyframe_s``, linked by
   ``BetweenFactorPose3`` with the drift covariance (yaw coupled to translation about the eye,
-  roll and pitch held level), the first one held level by a prior on roll and pitch; where the
-  alignment the samples imply jumps between keyframes by more than ``jump_m`` or ``jump_deg``
-  (a relocalisation), the chain is broken and a new segment starts, held level the same way;
+  roll and pitch constant: both frames are gravity-aligned), the first one held level by a
+  prior on roll and pitch; where the alignment the samples imply moves the eye by more than
+  ``jump_m`` or turns by more than ``jump_deg`` within ``jump_window_s`` (a relocalisation, or
+  a tracking loss, during which the reported position freezes), the chain is broken and a new
+  segment starts, held level the same way;
 - per mocap sample ``j`` a factor on ``(A_k(j), X)`` with error ``Log((A_k B_j)^-1 W_j X)``,
   ``W_j = world_T_body`` at its capture instant and ``B_j = track_T_eye`` interpolated there,
   robust (Huber or Cauchy) against marker swaps. Its Jacobians are analytic:
-  ``-Ad((B_j T)^-1)`` for ``A`` and the identity for ``X`` (first order in the residual).
+  ``-Ad((B_j T)^-1)`` for ``A`` and the identity for ``X`` (first order in the residual). Its
+  covariance is what the noise is: the mocap's noise on the body carried to the eye by
+  ``Ad(X^-1)`` (so the eye's translation error is correlated with the rotation error through
+  the offset's lever; a diagonal model instead makes finer keyframes worse, not better), the
+  headset's white noise, and the drift within the keyframe from the drift model.
 
 gtsam's optimisers slow down badly with many Python factors on many keys (shared/notes), so the
 graph is solved by Gauss-Newton on ``graph.linearize`` directly, and a recording with more than
 ``max_samples`` mocap samples uses an even subset (neighbouring samples 10 ms apart carry
 nearly the same information; the cost grows with the factor count). The clock offset enters
 through which headset pose each sample is paired with, so it is estimated by an alternating
-scheme: start from cross-correlation (:func:`coloc_fg.calibration.estimate_clock_offset`), then
-minimise the solved graph's error over the offset (a parabola through five offsets around the
-best, from every third sample), and solve there. Jumps are first judged with the initial
-``body_T_eye`` (loosely), then again with the solved one.
+scheme: start from cross-correlation (:func:`coloc_fg.calibration.estimate_clock_offset`, on
+the 3 minutes of most head rotation of a longer recording), then minimise the solved graph's
+error over the offset (a parabola through three offsets around it, from every fourth sample,
+warm-started), and solve there. Jumps are first judged with the initial ``body_T_eye``
+(loosely), then again with the solved one.
 """
 
 from __future__ import annotations
@@ -40,13 +47,16 @@ from . import DriftModel
 
 @dataclass(frozen=True)
 class BatchParams:
-    # chosen on simulated 60 s calibration recordings (seeds 0-5: 0.79 -> 0.52 mm); on the
-    # 27 of configs/paper.yaml they are as good as 0.1 s / 1 mm / 0.15 deg (0.65 mm) with
-    # fewer states. Longer keyframes leave less freedom to the chain; the samples' sigmas
-    # then also cover the drift within a keyframe
-    keyframe_s: float = 0.3
-    meas_pos_m: float = 0.0015  #: sigma of a sample's pose error, translation [m]
-    meas_rot_deg: float = 0.1  #: ... rotation [deg] (the mocap's own rotation noise)
+    # the noise is what the simulator's models say (mocap and headset noise, the drift within
+    # a keyframe from the drift model), not tuned; with it finer keyframes are as good as
+    # coarse ones or better (seeds 0-5 of 60 s calibration recordings: 0.36 mm at 0.05 s,
+    # 0.38 mm at 0.3 s). A keyframe holds at least five samples (longer recordings use a
+    # subset of their samples, then keyframes grow)
+    keyframe_s: float = 0.05
+    meas_pos_m: float = 0.0005  #: sigma of the mocap's position noise, on the body [m]
+    meas_rot_deg: float = 0.1  #: ... of its rotation noise [deg]
+    headset_pos_m: float = 0.0003  #: sigma of the headset's white position noise [m]
+    headset_rot_deg: float = 0.02  #: ... rotation noise [deg]
     robust: str = "huber"
     level_sigma_deg: float = 0.01  #: roll and pitch of each segment's first alignment, sigma
     #: change of roll and pitch between keyframes: the tilt between two gravity-aligned
@@ -55,10 +65,11 @@ class BatchParams:
     tilt_step_deg: float = 1e-4
     max_iterations: int = 8
     tolerance: float = 1e-5  #: stop when the error falls by less than this fraction
-    offset_step_s: float = 0.0005  #: spacing of the offsets tried around the best [s]
+    offset_step_s: float = 0.001  #: spacing of the offsets tried around the best [s]
     max_samples: int = 8000  #: longer recordings use an even subset of their samples
     jump_m: float = 0.02  #: eye moved by consecutive keyframes' alignments: a break [m]
     jump_deg: float = 0.5  #: ... or [deg]
+    jump_window_s: float = 0.3  #: ... over this long
     first_pass_jump_scale: float = 2.5  #: looser while body_T_eye is still the initial guess
 
 
@@ -78,6 +89,18 @@ def _keys():
     import gtsam
 
     return gtsam.symbol("x", 0), (lambda k: gtsam.symbol("a", k))
+
+
+def _sample_covariance(params: BatchParams, body_T_eye: np.ndarray) -> np.ndarray:
+    """Covariance (6, 6) of a sample's residual, in the eye frame: the mocap's noise on the
+    body, carried to the eye (its rotation noise moves the eye by the lever of the offset,
+    correlated with the rotation), and the headset's own noise."""
+    import gtsam
+
+    body = np.diag([np.radians(params.meas_rot_deg) ** 2] * 3 + [params.meas_pos_m**2] * 3)
+    ad = gtsam.Pose3(body_T_eye).inverse().AdjointMap()
+    eye = np.diag([np.radians(params.headset_rot_deg) ** 2] * 3 + [params.headset_pos_m**2] * 3)
+    return ad @ body @ ad.T + eye
 
 
 def _run_medians(values: np.ndarray, bounds: np.ndarray) -> np.ndarray:
@@ -100,17 +123,14 @@ def _build(a, b, stamps, params: BatchParams, drift: DriftModel, x0,
     t0 = stamps[0]
     kidx = np.floor((stamps - t0) / params.keyframe_s).astype(int)
     used = np.unique(kidx)
-    remap = {k: i for i, k in enumerate(used)}
     graph = gtsam.NonlinearFactorGraph()
     values = gtsam.Values()
     values.insert(kx, gtsam.Pose3(x0))
-    base = gtsam.noiseModel.Diagonal.Sigmas(np.array(
-        [np.radians(params.meas_rot_deg)] * 3 + [params.meas_pos_m] * 3))
     est = (gtsam.noiseModel.mEstimator.Huber.Create(1.345) if params.robust == "huber"
            else gtsam.noiseModel.mEstimator.Cauchy.Create(1.0))
-    noise = gtsam.noiseModel.Robust.Create(est, base)
+    sample_cov = _sample_covariance(params, x0)
 
-    def factor(w: np.ndarray, bj: np.ndarray, key_a: int):
+    def factor(w: np.ndarray, bj: np.ndarray, key_a: int, noise):
         w_p, b_p = gtsam.Pose3(w), gtsam.Pose3(bj)
 
         def error(this, vals, jac):
@@ -125,8 +145,6 @@ def _build(a, b, stamps, params: BatchParams, drift: DriftModel, x0,
 
         return gtsam.CustomFactor(noise, [key_a, kx], error)
 
-    for j in range(len(a)):
-        graph.add(factor(a[j], b[j], ka(remap[kidx[j]])))
     lvl = np.radians(params.level_sigma_deg)
     # per keyframe (stamps are sorted, so each is one run of samples): the alignment its
     # samples imply with the initial offset, by medians (marker swaps do not count), to find
@@ -149,11 +167,29 @@ def _build(a, b, stamps, params: BatchParams, drift: DriftModel, x0,
     # at each keyframe's mean instant; the chord between keyframes would miss the sway
     path = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(eye_track, axis=0), axis=1))]
     walked = np.add.reduceat(path, first) / np.diff(bounds)
-    # a jump: where the eye would appear moves, between consecutive keyframes' alignments
-    moved = np.linalg.norm(geo.transform_points(means[1:], cams[1:])
-                           - geo.transform_points(means[:-1], cams[1:]), axis=1)
-    jumps = np.r_[False, (moved > params.jump_m)
-                  | (np.degrees(np.abs(np.diff(med_yaw))) > params.jump_deg)]
+    # the samples of a keyframe share its one alignment, which drifts within it: the mean
+    # squared deviation of a random walk from its value at the window's middle is a quarter
+    # of its variance over the window
+    span = np.maximum(stamps[bounds[1:] - 1] - stamps[first], 1e-3)
+    within = np.array([drift.variances(dt, ds)[:3] / 4.0 for dt, ds in
+                       zip(span, path[bounds[1:] - 1] - path[first], strict=True)])
+    for i in range(len(used)):
+        cov = sample_cov + np.diag(np.r_[np.zeros(3), within[i]])
+        noise = gtsam.noiseModel.Robust.Create(est, gtsam.noiseModel.Gaussian.Covariance(cov))
+        for j in range(bounds[i], bounds[i + 1]):
+            graph.add(factor(a[j], b[j], ka(i), noise))
+    # a jump: where the eye would appear moves, between a keyframe's alignment and that of
+    # the keyframe jump_window_s before it (short keyframes would see a tracking loss, where
+    # the reported position freezes while the user walks on, only as centimetres a step).
+    # Every keyframe of a loss is so cut loose, and a jump cuts a window's worth
+    times = used * params.keyframe_s
+    back = np.maximum(np.searchsorted(times, times - params.jump_window_s, side="right") - 1, 0)
+    back = np.minimum(back, np.maximum(np.arange(len(used)) - 1, 0))
+    moved = np.linalg.norm(geo.transform_points(means, cams)
+                           - geo.transform_points(means[back], cams), axis=1)
+    jumps = (moved > params.jump_m) | (np.degrees(np.abs(med_yaw - med_yaw[back]))
+                                       > params.jump_deg)
+    jumps[0] = False
     init = init or {}
     level_prior = gtsam.noiseModel.Diagonal.Sigmas(np.array([lvl, lvl, 10.0, 10.0, 10.0, 10.0]))
     tilt = np.radians(params.tilt_step_deg)
@@ -192,8 +228,8 @@ def calibrate_graph(track_T_eye: Trajectory, world_T_body: Trajectory,
 
     params = params or BatchParams()
     drift = drift or DriftModel()
-    offset = estimate_clock_offset(track_T_eye, world_T_body) if clock_offset_s is None \
-        else clock_offset_s
+    offset = clock_offset_s if clock_offset_s is not None else \
+        estimate_clock_offset(track_T_eye, world_T_body, max_span_s=180.0)
     stamps, a, b = pair_poses(track_T_eye, world_T_body, offset)
     sub = slice(None, None, max(1, len(a) // 3000))  # the initial guess needs no more
     x0, _ = calibrate_pairs(a[sub], b[sub], "paper")
@@ -231,12 +267,13 @@ def calibrate_graph(track_T_eye: Trajectory, world_T_body: Trajectory,
     params = tight
     best = solve_at(offset, start=first)
     if refine_offset and clock_offset_s is None:
-        # the offset's parabola from every third sample, two Gauss-Newton steps from the
-        # solution at the best offset (its minimum, not its value, matters, and offsets a
-        # millisecond apart barely move the solution), then one full solve there
+        # the offset's parabola through three offsets, from every fourth sample, two
+        # Gauss-Newton steps from the solution at the best offset (its minimum, not its
+        # value, matters, and offsets a millisecond apart barely move the solution), then
+        # one full solve there
         h = params.offset_step_s
-        ds = offset + h * np.array([-2.0, -1.0, 0.0, 1.0, 2.0])
-        errs = [solve_at(d, stride=3, start=best, iterations=2)[0] for d in ds]
+        ds = offset + h * np.array([-1.0, 0.0, 1.0])
+        errs = [solve_at(d, stride=4, start=best, iterations=2)[0] for d in ds]
         c2, c1, _ = np.polyfit(ds - offset, errs, 2)
         if c2 > 0:
             step = float(np.clip(-c1 / (2 * c2), -2 * h, 2 * h))

@@ -17,13 +17,13 @@ NOISE_FREE = SimConfig(
 
 def test_noise_free_with_drift():
     """Drift on (the SLAM model's random walks), no noise: the drifting chain absorbs it.
-    Not exact: within a 0.1 s keyframe the alignment still moves by ~1 mm, which the
-    keyframe's one state cannot follow; stated tolerance 1 mm, 0.01 degrees."""
+    Not exact: within a keyframe (0.05 s) the alignment still moves, which the keyframe's
+    one state cannot follow; stated tolerance 1 mm, 0.01 degrees."""
     user = simulate("calibration", NOISE_FREE, seed=2).users[0]
     res = calibrate_graph(user.headset.track_T_eye, user.mocap.trajectory(), 0.0)
     t_err, r_err = offset_error(res.body_T_eye, user.truth.body_T_eye)
     assert t_err < 1e-3 and r_err < 1e-2
-    # the chain follows the drift to the keyframe's resolution (a state for 0.1 s)
+    # the chain follows the drift to the keyframe's resolution
     truth = user.headset.world_T_track.interpolate(res.world_T_track.stamps).positions
     assert np.max(np.linalg.norm(res.world_T_track.positions - truth, axis=1)) < 0.003
 
