@@ -16,6 +16,13 @@ measurements with that motion model, rejects outliers (marker swaps) and detects
 - :meth:`Backend.add_sample` for each mocap sample as it arrives,
 - :meth:`Backend.estimate` the current ``world_T_track`` (or None before the first sample).
 
+``body_T_eye`` and the clock offset come from the calibration (:meth:`Backend.reset`), or,
+with ``self_calibrate``, the backend estimates them itself by an alternating scheme: the filter
+tracks the drift with the current values, and every ``calibrate_every_s`` both are estimated
+again by the batch graph over up to ``calibrate_window_s`` of recent history, after which the
+filter starts a new segment. The update that runs such a re-calibration costs a batch solve
+(about a second for 60 s of history); the others cost what they always do.
+
 Backends register under the entry-point group ``coloc_fg.backends``; ``backend: NAME`` in a
 strategy's params selects one, and an unknown name lists the installed ones.
 """
@@ -154,6 +161,10 @@ class Backend:
         meas_yaw_deg: float = 0.3  #: sigma of one measurement's yaw [deg]
         gate_sigma: float = 5.0  #: a measurement further than this many sigmas is suspect
         jump_after: int = 15  #: this many suspect measurements in a row: a relocalisation
+        #: estimate body_T_eye and the clock offset online too (see :class:`Backend`)
+        self_calibrate: bool = False
+        calibrate_window_s: float = 60.0  #: ... from at most this much recent history [s]
+        calibrate_every_s: float = 10.0  #: ... this often [s]
 
     def __init__(self, params: Any = None, drift: DriftModel | None = None):
         self.params = params if params is not None else self.Params()
@@ -161,6 +172,11 @@ class Backend:
         self.body_T_eye = np.eye(4)
         self.clock_offset_s = 0.0
         self.buffer = HeadsetBuffer()
+        self.calibrations = 0  #: online re-calibrations done (``self_calibrate``)
+        self.calibration_failures: list[str] = []  #: why a re-calibration could not be done
+        self._frames: deque[tuple[float, FloatArray]] = deque()
+        self._samples: deque[tuple[float, FloatArray]] = deque()
+        self._next_calibration: float | None = None
         self.last_eye_xyz: FloatArray | None = None
         self.walked_m = 0.0
         self.jumps: list[float] = []  #: headset times at which a relocalisation was detected
@@ -173,6 +189,10 @@ class Backend:
 
     def add_frame(self, t: float, track_T_eye: FloatArray) -> None:
         self.buffer.add(t, track_T_eye)
+        if self.params.self_calibrate:
+            self._frames.append((t, np.array(track_T_eye, dtype=float)))
+            while self._frames[0][0] < t - self.params.calibrate_window_s - 1.0:
+                self._frames.popleft()
         p = track_T_eye[:3, 3]
         if self.last_eye_xyz is not None:
             self.walked_m += float(np.linalg.norm(p - self.last_eye_xyz))
@@ -195,10 +215,48 @@ class Backend:
         return Measurement(t, xyz, wrap(yaw), walked, np.asarray(cam_xyz))
 
     def add_sample(self, capture_t: float, world_T_body: FloatArray) -> None:
+        if self.params.self_calibrate:
+            self._self_calibrate(capture_t, world_T_body)
         m = self.measurement(capture_t, world_T_body)
         if m is not None:
             self.update(m)
             self.last_t = m.t
+
+    def _self_calibrate(self, capture_t: float, world_T_body: FloatArray) -> None:
+        """The alternating scheme of ``self_calibrate``: the filter tracks the drift with the
+        current ``body_T_eye`` and clock offset, and every ``calibrate_every_s`` both are
+        estimated again by the batch graph (:func:`~coloc_fg.backends.gtsam_batch.
+        calibrate_graph`) over the recent history; the filter then starts a new segment."""
+        p = self.params
+        self._samples.append((capture_t, np.array(world_T_body, dtype=float)))
+        while self._samples[0][0] < capture_t - p.calibrate_window_s:
+            self._samples.popleft()
+        if self._next_calibration is None:
+            self._next_calibration = capture_t + p.calibrate_every_s
+        if capture_t < self._next_calibration or len(self._frames) < 2:
+            return
+        self._next_calibration = capture_t + p.calibrate_every_s
+        from ..errors import ColocError
+        from ..trajectory import Trajectory
+        from .gtsam_batch import calibrate_graph
+
+        try:
+            headset = Trajectory(np.array([f[0] for f in self._frames]),
+                                 np.array([f[1] for f in self._frames]), "track", "eye")
+            mocap = Trajectory(np.array([s[0] for s in self._samples]),
+                               np.array([s[1] for s in self._samples]), "world", "body")
+            res = calibrate_graph(headset, mocap, drift=self.drift)
+        except (ColocError, RuntimeError, ValueError) as err:  # too short, ill-posed: later
+            self.calibration_failures.append(f"t = {capture_t:.3f} s: {err}")
+            return
+        self.body_T_eye, self.clock_offset_s = res.body_T_eye, res.clock_offset_s
+        self.calibrations += 1
+        self.restart()
+
+    def restart(self) -> None:
+        """Forget the alignment estimate: the next measurement starts a new segment (after an
+        online re-calibration, whose new ``body_T_eye`` moves every measurement)."""
+        raise NotImplementedError
 
     def update(self, m: Measurement) -> None:
         raise NotImplementedError

@@ -38,6 +38,9 @@ class FilterpyEkf(Backend):
         self.t = m.t
         self.suspects = 0
 
+    def restart(self) -> None:
+        self.t = None
+
     def update(self, m: Measurement) -> None:
         if self.t is None:
             self._restart(m)

@@ -92,6 +92,9 @@ class GtsamFixedLag(Backend):
         pose = self.smoother.calculateEstimatePose3(self.key)
         self.current = (np.asarray(pose.translation()), float(pose.rotation().yaw()))
 
+    def restart(self) -> None:
+        self.new_segment = True
+
     def update(self, m: Measurement) -> None:
         self.walked += m.distance_m
         if self.current is not None and not self.new_segment:

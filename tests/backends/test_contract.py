@@ -1,4 +1,5 @@
-"""One contract for every online backend: recover the simulator's drifting alignment."""
+"""One contract for every backend: recover the simulator's drifting alignment, and, knowing
+no calibration, its body_T_eye and clock offset too."""
 
 import numpy as np
 import pytest
@@ -134,3 +135,53 @@ def test_registry_and_entry_point(monkeypatch):
     monkeypatch.setattr(reg, "entry_points", lambda group: [ep] if group == ep.group else [])
     monkeypatch.setattr(registry, "_entry_points_read", False)
     assert make_backend("lab_kf").name == "filterpy_ekf"
+
+
+CALIBRATING = ["filterpy_ekf", "gtsam_fixed_lag", "gtsam_batch"]
+
+
+def _calibrated(name: str, user, drift: DriftModel):
+    """body_T_eye, clock offset and the alignment errors (m, deg) a backend ends with, started
+    knowing neither (identity, 0): online backends with ``self_calibrate``, the batch graph
+    on the whole recording."""
+    if name == "gtsam_batch":
+        from coloc_fg.backends.gtsam_batch import calibrate_graph
+
+        res = calibrate_graph(user.headset.track_T_eye, user.mocap.trajectory(), drift=drift)
+        truth = user.headset.world_T_track.interpolate(res.world_T_track.stamps).poses
+        est = res.world_T_track.poses
+        pos = np.linalg.norm(est[:, :3, 3] - truth[:, :3, 3], axis=1)
+        yaw = np.degrees(np.abs(np.angle(np.exp(1j * (geo.yaw_of(est) - geo.yaw_of(truth))))))
+        return res.body_T_eye, res.clock_offset_s, pos, yaw
+    backend = make_backend(name, {"self_calibrate": True}, drift)
+    backend.reset = lambda body_T_eye, offset, reset=backend.reset: reset(np.eye(4), 0.0)
+    replayed = _replay(backend, user)
+    assert backend.calibrations >= 4 and not backend.calibration_failures
+    # the errors after the last re-calibration (every 10 s, from up to 60 s of history)
+    pos, yaw = _errors(replayed, user, start_s=52.0)
+    return backend.body_T_eye, backend.clock_offset_s, pos, yaw
+
+
+@pytest.mark.parametrize("name", CALIBRATING)
+@pytest.mark.parametrize("quiet", [True, False], ids=["noise-free", "default-noise"])
+def test_every_backend_recovers_body_T_eye_latency_and_drift(name, quiet):
+    """60 s of calibration motion with the SLAM drift on, the mocap clock 137 ms ahead, no
+    calibration given. Noise-free: body_T_eye within 1 mm and 0.01 degrees (not exact: a
+    keyframe's one state cannot follow the drift within it), clock offset within 0.5 ms,
+    alignment RMS 2 mm. Default noise (outliers, dropouts, jitter): 1.5 mm, 0.05 degrees,
+    1 ms, alignment RMS 3 mm."""
+    from coloc_fg.calibration import offset_error
+
+    headset = {**QUIET_HEADSET} if quiet else {"reloc_per_min": 0.0}
+    mocap = {**(QUIET_MOCAP if quiet else {}), "clock_offset_s": 0.137}
+    cfg = SimConfig(duration_s=60.0, headset=HeadsetModel(**headset),
+                    mocap=MocapModel(**mocap))
+    user = simulate("calibration", cfg, seed=1).users[0]
+    body_T_eye, offset, pos, yaw = _calibrated(name, user,
+                                               DriftModel.from_headset(cfg.headset))
+    t_err, r_err = offset_error(body_T_eye, user.truth.body_T_eye)
+    tol = (0.001, 0.01, 0.0005, 0.002) if quiet else (0.0015, 0.05, 0.001, 0.003)
+    assert t_err < tol[0] and r_err < tol[1]
+    assert abs(offset - 0.137) < tol[2]
+    assert len(pos) > 10 and np.sqrt(np.mean(pos**2)) < tol[3]
+    assert np.sqrt(np.mean(yaw**2)) < 0.1
