@@ -85,10 +85,11 @@ class BatchResult:
     segments: int  #: chain segments (1 + relocalisations found)
 
 
-def _keys():
+def _keys(user: int = 0):
+    """Keys of one user's ``body_T_eye`` and of its keyframes (users share one graph)."""
     import gtsam
 
-    return gtsam.symbol("x", 0), (lambda k: gtsam.symbol("a", k))
+    return gtsam.symbol("x", user), (lambda k: gtsam.symbol("a", (user << 32) + k))
 
 
 def _sample_covariance(params: BatchParams, body_T_eye: np.ndarray) -> np.ndarray:
@@ -114,12 +115,12 @@ def _run_medians(values: np.ndarray, bounds: np.ndarray) -> np.ndarray:
 
 
 def _build(a, b, stamps, params: BatchParams, drift: DriftModel, x0,
-           init: dict[int, np.ndarray] | None = None):
-    """The graph of the paired samples; ``init`` optionally starts keyframes (by index)
-    from a previous solution instead of their samples' medians."""
+           init: dict[int, np.ndarray] | None = None, user: int = 0):
+    """The graph of one user's paired samples; ``init`` optionally starts keyframes (by
+    index) from a previous solution instead of their samples' medians."""
     import gtsam
 
-    kx, ka = _keys()
+    kx, ka = _keys(user)
     t0 = stamps[0]
     kidx = np.floor((stamps - t0) / params.keyframe_s).astype(int)
     used = np.unique(kidx)
@@ -224,71 +225,144 @@ def calibrate_graph(track_T_eye: Trajectory, world_T_body: Trajectory,
                     drift: DriftModel | None = None, refine_offset: bool = True
                     ) -> BatchResult:
     """Joint calibration of ``body_T_eye``, the clock offset and the drifting alignment."""
+    return calibrate_users([(track_T_eye, world_T_body)], clock_offset_s, params=params,
+                           drift=drift, refine_offset=refine_offset)[0]
+
+
+@dataclass
+class _User:
+    """One user's recording and where its estimate stands."""
+
+    track_T_eye: Trajectory
+    world_T_body: Trajectory
+    offset: float
+    x: np.ndarray
+    stride: int
+    params: BatchParams
+
+
+@dataclass
+class _Solution:
+    error: float  #: the graph's total error
+    per_user_error: list[float]  #: each user's share, per sample
+    graph: object
+    values: object
+    users: list[tuple]  #: per user: (keyframe indices used, (stamps, a, b), breaks)
+
+
+def calibrate_users(recordings: list[tuple[Trajectory, Trajectory]],
+                    clock_offset_s: float | None = None, shared_clock_offset: bool = False,
+                    params: BatchParams | None = None, drift: DriftModel | None = None,
+                    refine_offset: bool = True) -> list[BatchResult]:
+    """:func:`calibrate_graph` for N users ``(track_T_eye, world_T_body)`` in one graph.
+
+    With ``shared_clock_offset`` the users' headsets share one clock against the mocap's
+    (synchronised to one host, or simulated with one mocap model): one offset is estimated
+    from all of them, which pins it down better than any one user's recording can. Otherwise
+    every user has its own, and the joint solve gives what separate ones would.
+    """
     import gtsam
 
+    if not recordings:
+        raise ValueError("calibrate_users needs at least one recording")
     params = params or BatchParams()
     drift = drift or DriftModel()
-    offset = clock_offset_s if clock_offset_s is not None else \
-        estimate_clock_offset(track_T_eye, world_T_body, max_span_s=180.0)
-    stamps, a, b = pair_poses(track_T_eye, world_T_body, offset)
-    sub = slice(None, None, max(1, len(a) // 3000))  # the initial guess needs no more
-    x0, _ = calibrate_pairs(a[sub], b[sub], "paper")
-    state = {"x": x0}
+    if clock_offset_s is not None:
+        offsets = [clock_offset_s] * len(recordings)
+    else:
+        offsets = [estimate_clock_offset(h, m, max_span_s=180.0) for h, m in recordings]
+        if shared_clock_offset:
+            offsets = [float(np.mean(offsets))] * len(recordings)
+    users = []
+    for (headset, mocap), offset in zip(recordings, offsets, strict=True):
+        stamps, a, b = pair_poses(headset, mocap, offset)
+        sub = slice(None, None, max(1, len(a) // 3000))  # the initial guess needs no more
+        x0, _ = calibrate_pairs(a[sub], b[sub], "paper")
+        stride = max(1, int(np.ceil(len(stamps) / params.max_samples)))
+        # keep about five samples per keyframe, so that a keyframe's median ignores a swap
+        rate = (len(stamps) - 1) / max(stamps[-1] - stamps[0], 1e-9)
+        users.append(_User(headset, mocap, offset, x0, stride, dataclasses.replace(
+            params, keyframe_s=max(params.keyframe_s, 5.0 * stride / rate))))
 
-    n_pairs = len(stamps)
-    base_stride = max(1, int(np.ceil(n_pairs / params.max_samples)))
-    # keep about five samples per keyframe, so that a keyframe's median ignores a swap
-    rate = (n_pairs - 1) / max(stamps[-1] - stamps[0], 1e-9)
-    keyframe_s = max(params.keyframe_s, 5.0 * base_stride / rate)
-    params = dataclasses.replace(params, keyframe_s=keyframe_s)
-
-    def solve_at(d: float, stride: int = 1, start=None, iterations: int | None = None):
-        """Solve with the samples paired at clock offset ``d``, starting from the solution
-        ``start`` (a previous return value) if given."""
-        st, aa, bb = pair_poses(track_T_eye, world_T_body, d)
-        step = stride * base_stride
-        st, aa, bb = st[::step], aa[::step], bb[::step]
-        init = None
-        if start is not None:
-            init = {int(k): start[2].atPose3(ka(i)).matrix() for i, k in enumerate(start[3])}
-        graph, values, used, breaks = _build(aa, bb, st, params, drift, state["x"], init)
+    def solve_at(offsets: list[float], stride: int = 1, start: _Solution | None = None,
+                 iterations: int | None = None, loose: bool = False) -> _Solution:
+        """Solve all users with their samples paired at ``offsets``, starting from the
+        solution ``start`` if given; ``loose`` judges jumps with the looser thresholds."""
+        graph, values, parts, subgraphs, counts = (gtsam.NonlinearFactorGraph(),
+                                                   gtsam.Values(), [], [], [])
+        for u, (user, d) in enumerate(zip(users, offsets, strict=True)):
+            p = user.params
+            if loose:
+                p = dataclasses.replace(p, jump_m=p.jump_m * p.first_pass_jump_scale,
+                                        jump_deg=p.jump_deg * p.first_pass_jump_scale)
+            st, aa, bb = pair_poses(user.track_T_eye, user.world_T_body, d)
+            step = stride * user.stride
+            st, aa, bb = st[::step], aa[::step], bb[::step]
+            init = None
+            if start is not None:
+                _, ka = _keys(u)
+                init = {int(k): start.values.atPose3(ka(i)).matrix()
+                        for i, k in enumerate(start.users[u][0])}
+            g, v, used, breaks = _build(aa, bb, st, p, drift, user.x, init, user=u)
+            graph.push_back(g)
+            values.insert(v)
+            parts.append((used, (st, aa, bb), breaks))
+            subgraphs.append(g)
+            counts.append(len(aa))
         values, err = _solve(graph, values, iterations or params.max_iterations,
                              params.tolerance)
-        return err / len(aa), graph, values, used, (st, aa, bb), breaks
+        return _Solution(err, [g.error(values) / n for g, n in zip(subgraphs, counts,
+                                                                   strict=True)],
+                         graph, values, parts)
 
-    kx, ka = _keys()
     # first pass: jumps judged with the initial body_T_eye, whose error makes the alignment
     # the samples imply wobble with the head's rotation, so with looser thresholds
-    tight = params
-    params = dataclasses.replace(params, jump_m=params.jump_m * params.first_pass_jump_scale,
-                                 jump_deg=params.jump_deg * params.first_pass_jump_scale)
-    first = solve_at(offset)
-    state["x"] = first[2].atPose3(kx).matrix()
-    params = tight
-    best = solve_at(offset, start=first)
+    first = solve_at(offsets, loose=True)
+    for u, user in enumerate(users):
+        user.x = first.values.atPose3(_keys(u)[0]).matrix()
+    best = solve_at(offsets, start=first)
     if refine_offset and clock_offset_s is None:
         # the offset's parabola through three offsets, from every fourth sample, two
         # Gauss-Newton steps from the solution at the best offset (its minimum, not its
         # value, matters, and offsets a millisecond apart barely move the solution), then
-        # one full solve there
+        # one full solve there; a shared offset's parabola is that of the users' sum
         h = params.offset_step_s
-        ds = offset + h * np.array([-1.0, 0.0, 1.0])
-        errs = [solve_at(d, stride=4, start=best, iterations=2)[0] for d in ds]
-        c2, c1, _ = np.polyfit(ds - offset, errs, 2)
-        if c2 > 0:
-            step = float(np.clip(-c1 / (2 * c2), -2 * h, 2 * h))
-            candidate = solve_at(offset + step, start=best)
-            if candidate[0] <= best[0]:
-                offset, best = offset + step, candidate
-    _, graph, values, used, (st, aa, bb), breaks = best
-    x = values.atPose3(kx).matrix()
-    zs = np.array([values.atPose3(ka(i)).matrix() for i in range(len(used))])
-    cov = gtsam.Marginals(graph, values).marginalCovariance(kx)
-    kidx = np.floor((st - st[0]) / params.keyframe_s).astype(int)
-    remap = {k: i for i, k in enumerate(used)}
-    z_per = zs[[remap[k] for k in kidx]]
-    resid = np.linalg.norm((aa @ x)[:, :3, 3] - (z_per @ bb)[:, :3, 3], axis=1)
-    return BatchResult(x, float(offset),
-                       Trajectory(st[0] + used * params.keyframe_s, zs, "world", "track"),
-                       cov, float(np.sqrt(np.mean(resid**2))), len(aa), float(graph.error(values)),
-                       1 + int(breaks))
+        probes = [solve_at([d + k * h for d in offsets], stride=4, start=best, iterations=2)
+                  for k in (-1.0, 0.0, 1.0)]
+        errs = np.array([pr.per_user_error for pr in probes])  # (3, users)
+        if shared_clock_offset:
+            errs = errs.sum(axis=1, keepdims=True).repeat(len(users), axis=1)
+        steps = []
+        for u in range(len(users)):
+            c2, c1, _ = np.polyfit([-h, 0.0, h], errs[:, u], 2)
+            steps.append(float(np.clip(-c1 / (2 * c2), -2 * h, 2 * h)) if c2 > 0 else 0.0)
+        if any(steps):
+            moved = [d + step for d, step in zip(offsets, steps, strict=True)]
+            candidate = solve_at(moved, start=best)
+            if shared_clock_offset:
+                better = [candidate.error <= best.error] * len(users)
+            else:
+                better = [c <= b for c, b in zip(candidate.per_user_error,
+                                                  best.per_user_error, strict=True)]
+            if all(better):
+                offsets, best = moved, candidate
+            elif any(better):  # independent users: keep each one's better offset
+                offsets = [m if ok else d for m, d, ok in zip(moved, offsets, better,
+                                                              strict=True)]
+                best = solve_at(offsets, start=best)
+    marginals = gtsam.Marginals(best.graph, best.values)
+    results = []
+    for u, (used, (st, aa, bb), breaks) in enumerate(best.users):
+        kx, ka = _keys(u)
+        x = best.values.atPose3(kx).matrix()
+        zs = np.array([best.values.atPose3(ka(i)).matrix() for i in range(len(used))])
+        keyframe_s = users[u].params.keyframe_s
+        kidx = np.floor((st - st[0]) / keyframe_s).astype(int)
+        remap = {k: i for i, k in enumerate(used)}
+        z_per = zs[[remap[k] for k in kidx]]
+        resid = np.linalg.norm((aa @ x)[:, :3, 3] - (z_per @ bb)[:, :3, 3], axis=1)
+        results.append(BatchResult(
+            x, float(offsets[u]), Trajectory(st[0] + used * keyframe_s, zs, "world", "track"),
+            marginals.marginalCovariance(kx), float(np.sqrt(np.mean(resid**2))), len(aa),
+            float(best.per_user_error[u] * len(aa)), 1 + int(breaks)))
+    return results

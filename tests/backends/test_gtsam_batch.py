@@ -55,3 +55,27 @@ def test_graph_is_a_calibration_method():
     res = calibrate(user.headset.track_T_eye, user.mocap.trajectory(), "graph")
     assert res.method == "graph" and res.pairs > 2000
     assert res.errors(user.truth.body_T_eye)[0] < 0.003
+
+
+def test_n_users_in_one_graph():
+    """Three users in one graph: without a shared unknown the joint solve is the separate
+    ones (same estimate to 1e-6); with their headsets on one clock, one clock offset is
+    estimated from all three, within 0.5 ms, and every body_T_eye within 1.5 mm."""
+    from coloc_fg.backends.gtsam_batch import calibrate_users
+
+    cfg = SimConfig(duration_s=30.0, mocap=MocapModel(clock_offset_s=0.137))
+    users = [simulate("calibration", cfg, seed=s).users[0] for s in (1, 2, 3)]
+    recordings = [(u.headset.track_T_eye, u.mocap.trajectory()) for u in users]
+    joint = calibrate_users(recordings)
+    for rec, res in zip(recordings, joint, strict=True):
+        alone = calibrate_graph(*rec)
+        np.testing.assert_allclose(res.body_T_eye, alone.body_T_eye, atol=1e-6)
+        assert res.clock_offset_s == pytest.approx(alone.clock_offset_s, abs=1e-9)
+    shared = calibrate_users(recordings, shared_clock_offset=True)
+    assert len({r.clock_offset_s for r in shared}) == 1
+    assert shared[0].clock_offset_s == pytest.approx(0.137, abs=0.0005)
+    for user, res in zip(users, shared, strict=True):
+        assert offset_error(res.body_T_eye, user.truth.body_T_eye)[0] < 0.0015
+        assert res.world_T_track.parent == "world" and len(res.world_T_track) > 100
+    with pytest.raises(ValueError, match="at least one"):
+        calibrate_users([])
