@@ -66,6 +66,7 @@ class BatchParams:
     max_iterations: int = 8
     tolerance: float = 1e-5  #: stop when the error falls by less than this fraction
     offset_step_s: float = 0.001  #: spacing of the offsets tried around the best [s]
+    offset_keyframe_s: float = 0.3  #: keyframe length while the offset is searched [s]
     max_samples: int = 8000  #: longer recordings use an even subset of their samples
     jump_m: float = 0.02  #: eye moved by consecutive keyframes' alignments: a break [m]
     jump_deg: float = 0.5  #: ... or [deg]
@@ -285,9 +286,11 @@ def calibrate_users(recordings: list[tuple[Trajectory, Trajectory]],
             params, keyframe_s=max(params.keyframe_s, 5.0 * stride / rate))))
 
     def solve_at(offsets: list[float], stride: int = 1, start: _Solution | None = None,
-                 iterations: int | None = None, loose: bool = False) -> _Solution:
+                 iterations: int | None = None, loose: bool = False,
+                 keyframe_s: float | None = None) -> _Solution:
         """Solve all users with their samples paired at ``offsets``, starting from the
-        solution ``start`` if given; ``loose`` judges jumps with the looser thresholds."""
+        solution ``start`` if given; ``loose`` judges jumps with the looser thresholds;
+        ``keyframe_s`` replaces the keyframe length (if longer)."""
         graph, values, parts, subgraphs, counts = (gtsam.NonlinearFactorGraph(),
                                                    gtsam.Values(), [], [], [])
         for u, (user, d) in enumerate(zip(users, offsets, strict=True)):
@@ -295,6 +298,8 @@ def calibrate_users(recordings: list[tuple[Trajectory, Trajectory]],
             if loose:
                 p = dataclasses.replace(p, jump_m=p.jump_m * p.first_pass_jump_scale,
                                         jump_deg=p.jump_deg * p.first_pass_jump_scale)
+            if keyframe_s is not None:
+                p = dataclasses.replace(p, keyframe_s=max(p.keyframe_s, keyframe_s))
             st, aa, bb = pair_poses(user.track_T_eye, user.world_T_body, d)
             step = stride * user.stride
             st, aa, bb = st[::step], aa[::step], bb[::step]
@@ -320,36 +325,22 @@ def calibrate_users(recordings: list[tuple[Trajectory, Trajectory]],
     first = solve_at(offsets, loose=True)
     for u, user in enumerate(users):
         user.x = first.values.atPose3(_keys(u)[0]).matrix()
-    best = solve_at(offsets, start=first)
     if refine_offset and clock_offset_s is None:
-        # the offset's parabola through three offsets, from every fourth sample, two
-        # Gauss-Newton steps from the solution at the best offset (its minimum, not its
-        # value, matters, and offsets a millisecond apart barely move the solution), then
-        # one full solve there; a shared offset's parabola is that of the users' sum
+        # the offset's parabola through three offsets, from every fourth sample, with longer
+        # keyframes (``offset_keyframe_s``: a finer chain bends to absorb part of a timing
+        # error, which flattens the error's minimum); a shared offset's parabola is that of
+        # the users' sum. The minimum moves the offset by at most two steps
         h = params.offset_step_s
-        probes = [solve_at([d + k * h for d in offsets], stride=4, start=best, iterations=2)
-                  for k in (-1.0, 0.0, 1.0)]
+        probes = [solve_at([d + k * h for d in offsets], stride=4, iterations=4,
+                           keyframe_s=params.offset_keyframe_s) for k in (-1.0, 0.0, 1.0)]
         errs = np.array([pr.per_user_error for pr in probes])  # (3, users)
         if shared_clock_offset:
             errs = errs.sum(axis=1, keepdims=True).repeat(len(users), axis=1)
-        steps = []
         for u in range(len(users)):
             c2, c1, _ = np.polyfit([-h, 0.0, h], errs[:, u], 2)
-            steps.append(float(np.clip(-c1 / (2 * c2), -2 * h, 2 * h)) if c2 > 0 else 0.0)
-        if any(steps):
-            moved = [d + step for d, step in zip(offsets, steps, strict=True)]
-            candidate = solve_at(moved, start=best)
-            if shared_clock_offset:
-                better = [candidate.error <= best.error] * len(users)
-            else:
-                better = [c <= b for c, b in zip(candidate.per_user_error,
-                                                  best.per_user_error, strict=True)]
-            if all(better):
-                offsets, best = moved, candidate
-            elif any(better):  # independent users: keep each one's better offset
-                offsets = [m if ok else d for m, d, ok in zip(moved, offsets, better,
-                                                              strict=True)]
-                best = solve_at(offsets, start=best)
+            if c2 > 0:
+                offsets[u] += float(np.clip(-c1 / (2 * c2), -2 * h, 2 * h))
+    best = solve_at(offsets, start=first)
     marginals = gtsam.Marginals(best.graph, best.values)
     results = []
     for u, (used, (st, aa, bb), breaks) in enumerate(best.users):

@@ -8,7 +8,8 @@ applied origin moves toward that estimate by at most ``max_translation_mps`` and
 budget scales with how the user moves or turns, as redirected walking does: up to
 ``translation_gain`` of the head's own speed and ``rotation_gain`` of its own turn rate
 (thresholds below detection: Steinicke et al. 2010, translation gains -14 %/+26 %, rotation
-gains -20 %/+49 %), plus the small ``*_rate`` floor when still. A correction larger than
+gains -20 %/+49 %), plus the small ``*_rate`` floor when still (a reported motion faster than
+a head moves is a relocalisation, and earns no budget). A correction larger than
 ``snap_m`` (a relocalisation far beyond any gain) is applied at once, as a blink would hide it
 (Langbehn et al. 2018: 4-9 cm, 2-5 degrees).
 """
@@ -38,10 +39,14 @@ class Smoothed(Strategy):
         translation_gain: float = 0.1  #: extra correction, fraction of the head's speed
         rotation_gain: float = 0.1  #: extra correction, fraction of the head's turn rate
         snap_m: float = 0.5  #: apply a correction larger than this at once (always level)
+        #: reported head motion faster than this is a tracking jump, not motion that could
+        #: hide a correction (a relocalisation moves the reported pose by centimetres at once)
+        max_head_speed_mps: float = 3.0
+        max_head_turn_dps: float = 600.0
 
         def __post_init__(self) -> None:
             for key in ("max_translation_mps", "max_rotation_dps", "translation_gain",
-                        "rotation_gain", "snap_m"):
+                        "rotation_gain", "snap_m", "max_head_speed_mps", "max_head_turn_dps"):
                 if getattr(self, key) < 0:
                     raise ValueError(f"{key} must be >= 0, got {getattr(self, key)}")
 
@@ -86,6 +91,8 @@ class Smoothed(Strategy):
         p = self.params
         speed = math.dist(cam[:3, 3], prev_cam[:3, 3]) / dt
         turn = math.degrees(abs(_wrap(_yaw(cam) - _yaw(prev_cam)))) / dt
+        if speed > p.max_head_speed_mps or turn > p.max_head_turn_dps:
+            speed = turn = 0.0  # a jump of the tracking, not the head moving
         # level origins: (yaw, t); the eye is shown at Rz(yaw) p_cam + t
         yaw_o, yaw_t = _yaw(world_T_origin), _yaw(target)
         p_cam = cam[:3, 3]

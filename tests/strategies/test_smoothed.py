@@ -77,3 +77,17 @@ def test_after_a_relocalisation_the_error_comes_back_down():
         later = (t > rec + 3.0) & (t < rec + 4.0)
         if later.any():
             assert np.median(err[later]) < 0.02, rec  # caught up within ~3 s
+
+
+@pytest.mark.parametrize(("max_head_speed_mps", "largest_step_m"),
+                         [(3.0, (0.0, 0.005)), (1e9, (0.01, 1.0))])
+def test_a_relocalisation_earns_no_correction_budget(max_head_speed_mps, largest_step_m):
+    """At a relocalisation the reported pose jumps by centimetres in one frame: that is not
+    head motion that could hide a correction. Counting it as such (no speed limit) lets the
+    origin step by centimetres in that frame."""
+    cfg = SimConfig(duration_s=90.0, walk=WalkParams(speed_mps=0.6),
+                    headset=HeadsetModel(reloc_per_min=3.0, jump_pos_m=0.15, loss_s=(0.2, 0.3)))
+    user = simulate("patrol", cfg, seed=2).users[0]
+    assert len(user.headset.recovery_stamps) >= 2
+    res, _, steps = _run(user, "smoothed", {"max_head_speed_mps": max_head_speed_mps})
+    assert largest_step_m[0] < steps.max_translation_m < largest_step_m[1]
