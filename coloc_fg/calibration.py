@@ -209,11 +209,7 @@ def calibrate(
     to :func:`calibrate_pairs`.
     """
     if method == "graph":
-        from .backends.gtsam_batch import calibrate_graph
-
-        res = calibrate_graph(track_T_eye, world_T_body, clock_offset_s)
-        return CalibrationResult("graph", res.body_T_eye, res.world_T_track.poses[-1],
-                                 res.clock_offset_s, res.pairs, res.residual_rmse_m)
+        return calibrate_users([(track_T_eye, world_T_body)], clock_offset_s)[0]
     if clock_offset_s is None:
         clock_offset_s = estimate_clock_offset(track_T_eye, world_T_body)
     _, a, b = pair_poses(track_T_eye, world_T_body, clock_offset_s)
@@ -221,6 +217,20 @@ def calibrate(
     resid = np.linalg.norm((a @ x)[:, :3, 3] - (z @ b)[:, :3, 3], axis=1)
     return CalibrationResult(method, x, z, float(clock_offset_s), len(a),
                              float(np.sqrt(np.mean(resid**2))))
+
+
+def calibrate_users(recordings: list[tuple[Trajectory, Trajectory]],
+                    clock_offset_s: float | None = None, shared_clock_offset: bool = False
+                    ) -> list[CalibrationResult]:
+    """The ``graph`` calibration of N users' recordings ``(track_T_eye, world_T_body)`` in
+    one factor graph; with ``shared_clock_offset`` one clock offset for all (their headsets
+    on one clock), see :func:`coloc_fg.backends.gtsam_batch.calibrate_users`."""
+    from .backends import gtsam_batch
+
+    results = gtsam_batch.calibrate_users(recordings, clock_offset_s,
+                                          shared_clock_offset=shared_clock_offset)
+    return [CalibrationResult("graph", r.body_T_eye, r.world_T_track.poses[-1],
+                              r.clock_offset_s, r.pairs, r.residual_rmse_m) for r in results]
 
 
 def save_calibration(path, result: CalibrationResult, extra: dict | None = None) -> None:

@@ -183,6 +183,9 @@ class CalibrationSpec:
     #: methods compared on every calibration recording (default: all but the slower graph)
     compare: list[str] = field(default_factory=lambda: [
         m for m in _calibration_methods() if m != "graph"])
+    #: multi-user runs: ``graph`` calibrates all users' recordings in one graph with one
+    #: clock offset (their headsets on one clock, as the simulator's are)
+    shared_clock_offset: bool = False
 
     def __post_init__(self) -> None:
         known = _calibration_methods()

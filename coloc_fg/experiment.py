@@ -35,7 +35,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .calibration import calibrate
+from .calibration import calibrate, calibrate_users
 from .config import ExperimentConfig, ScenarioSpec, dump_config
 from .errors import ColocError
 from .metrics import correction_steps, estimate_latency, jitter, relative_vector_error
@@ -163,21 +163,29 @@ def _calibrations(cfg: ExperimentConfig, spec: ScenarioSpec, sc: Scenario, seed:
     methods = list(dict.fromkeys(
         [*cfg.calibration.compare,
          *([cfg.calibration.method] if cfg.calibration.method != "truth" else [])]))
+    cal_cfg = SimConfig(rate_hz=cfg.rate_hz, duration_s=cfg.calibration.duration_s,
+                        walk=cfg.walk, headset=cfg.headset, mocap=cfg.mocap)
+    recordings = [] if not methods else [
+        simulate(CALIBRATION, cal_cfg, seed=seed, run=1000 * run + i + 1,
+                 body_T_eye=[user.truth.body_T_eye]).users[0]
+        for i, user in enumerate(sc.users)]
+    joint = None
+    if "graph" in methods and len(sc.users) > 1 and cfg.calibration.shared_clock_offset:
+        joint = calibrate_users([(c.headset.track_T_eye, c.mocap.trajectory("capture"))
+                                 for c in recordings], shared_clock_offset=True)
     for i, user in enumerate(sc.users):
         truth = user.truth.body_T_eye
         if not methods:
             chosen.append((truth, cfg.mocap.clock_offset_s))
             continue
-        cal_cfg = SimConfig(rate_hz=cfg.rate_hz, duration_s=cfg.calibration.duration_s,
-                            walk=cfg.walk, headset=cfg.headset, mocap=cfg.mocap)
-        cal = simulate(CALIBRATION, cal_cfg, seed=seed, run=1000 * run + i + 1,
-                       body_T_eye=[truth]).users[0]
+        cal = recordings[i]
         results = {}
         offset = None
         for method in methods:
             # the clock offset is estimated once and shared; the graph estimates its own
-            res = calibrate(cal.headset.track_T_eye, cal.mocap.trajectory("capture"),
-                            method, clock_offset_s=None if method == "graph" else offset)
+            res = joint[i] if method == "graph" and joint is not None else calibrate(
+                cal.headset.track_T_eye, cal.mocap.trajectory("capture"), method,
+                clock_offset_s=None if method == "graph" else offset)
             if method != "graph":
                 offset = res.clock_offset_s
             results[method] = res

@@ -37,3 +37,5 @@ calibration:
   duration_s: 60.0
   # every method is compared on each user's calibration recording; graph is the factor graph
   compare: [paper, shah, li, tsai, park, horaud, andreff, daniilidis, graph]
+  # multi-user runs: graph calibrates all users in one graph with one clock offset
+  shared_clock_offset: false

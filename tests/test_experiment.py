@@ -79,3 +79,23 @@ def test_bad_config_is_one_line_and_status_2(tmp_path):
     assert proc.returncode == 2
     assert proc.stderr.strip() == f"coloc-fg: error: {bad}: scenarios[0]: runs must be >= 1, got 0"
     assert not (tmp_path / "o").exists()
+
+
+def test_multi_user_graph_calibration_can_share_one_clock_offset():
+    """calibration.shared_clock_offset: the users' recordings in one graph, one clock offset
+    (the simulator's users share the mocap's clock); without it each has its own."""
+    base = ["seeds=[0]", "calibration.compare=[graph]", "calibration.method=graph",
+            "calibration.duration_s=30", "strategies=[{name: one_time}]",
+            "scenarios=[{name: multi_user, cycles: 1, runs: 1}]",
+            "mocap.clock_offset_s=0.137"]
+
+    def offsets(extra):
+        rows = run_experiment(load_config(None, base + extra))
+        return {r.user: r.value for r in rows if r.strategy == "calibration/graph"
+                and r.metric == "clock_offset_error"}
+
+    shared = offsets(["calibration.shared_clock_offset=true"])
+    apart = offsets([])
+    assert set(shared) == set(apart) == {"user1", "user2"}
+    assert shared["user1"] == shared["user2"] and abs(shared["user1"]) < 1.0  # ms
+    assert apart["user1"] != apart["user2"]
