@@ -28,8 +28,9 @@ through which headset pose each sample is paired with, so it is estimated by an 
 scheme: start from cross-correlation (:func:`coloc_fg.calibration.estimate_clock_offset`, on
 the 3 minutes of most head rotation of a longer recording), then minimise the solved graph's
 error over the offset (a parabola through three offsets around it, from every fourth sample,
-warm-started), and solve there. Jumps are first judged with the initial ``body_T_eye``
-(loosely), then again with the solved one.
+on longer keyframes), and solve there. Jumps are first judged with the initial
+``body_T_eye`` (loosely), then again with the solved one. N users can share one graph
+(:func:`calibrate_users`), and then one clock offset.
 """
 
 from __future__ import annotations
@@ -68,7 +69,7 @@ class BatchParams:
     offset_step_s: float = 0.001  #: spacing of the offsets tried around the best [s]
     offset_keyframe_s: float = 0.3  #: keyframe length while the offset is searched [s]
     max_samples: int = 8000  #: longer recordings use an even subset of their samples
-    jump_m: float = 0.02  #: eye moved by consecutive keyframes' alignments: a break [m]
+    jump_m: float = 0.02  #: the eye moved by the alignment within jump_window_s: a break [m]
     jump_deg: float = 0.5  #: ... or [deg]
     jump_window_s: float = 0.3  #: ... over this long
     first_pass_jump_scale: float = 2.5  #: looser while body_T_eye is still the initial guess
@@ -236,7 +237,6 @@ class _User:
 
     track_T_eye: Trajectory
     world_T_body: Trajectory
-    offset: float
     x: np.ndarray
     stride: int
     params: BatchParams
@@ -282,7 +282,7 @@ def calibrate_users(recordings: list[tuple[Trajectory, Trajectory]],
         stride = max(1, int(np.ceil(len(stamps) / params.max_samples)))
         # keep about five samples per keyframe, so that a keyframe's median ignores a swap
         rate = (len(stamps) - 1) / max(stamps[-1] - stamps[0], 1e-9)
-        users.append(_User(headset, mocap, offset, x0, stride, dataclasses.replace(
+        users.append(_User(headset, mocap, x0, stride, dataclasses.replace(
             params, keyframe_s=max(params.keyframe_s, 5.0 * stride / rate))))
 
     def solve_at(offsets: list[float], stride: int = 1, start: _Solution | None = None,
