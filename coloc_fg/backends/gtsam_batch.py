@@ -50,9 +50,9 @@ from . import DriftModel
 class BatchParams:
     # the noise is what the simulator's models say (mocap and headset noise, the drift within
     # a keyframe from the drift model), not tuned; with it finer keyframes are as good as
-    # coarse ones or better (seeds 0-5 of 60 s calibration recordings: 0.36 mm at 0.05 s,
-    # 0.38 mm at 0.3 s). A keyframe holds at least five samples (longer recordings use a
-    # subset of their samples, then keyframes grow)
+    # coarse ones or better (seeds 0-5 of 60 s calibration recordings: 0.35 mm at 0.05 s,
+    # 0.38 mm at 0.3 s, experiments/batch_keyframes.py). A keyframe holds at least five
+    # samples (longer recordings use a subset of their samples, then keyframes grow)
     keyframe_s: float = 0.05
     meas_pos_m: float = 0.0005  #: sigma of the mocap's position noise, on the body [m]
     meas_rot_deg: float = 0.1  #: ... of its rotation noise [deg]
