@@ -37,7 +37,9 @@ from typing import Any, ClassVar
 import numpy as np
 
 from .. import geometry as geo
+from ..errors import ColocError
 from ..registry import Registry
+from ..trajectory import Trajectory
 
 FloatArray = np.ndarray
 
@@ -236,9 +238,7 @@ class Backend:
         if capture_t < self._next_calibration or len(self._frames) < 2:
             return
         self._next_calibration = capture_t + p.calibrate_every_s
-        from ..errors import ColocError
-        from ..trajectory import Trajectory
-        from .gtsam_batch import calibrate_graph
+        from .gtsam_batch import calibrate_graph  # imports gtsam; calibration imports us
 
         try:
             headset = Trajectory(np.array([f[0] for f in self._frames]),

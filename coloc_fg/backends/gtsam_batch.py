@@ -83,7 +83,7 @@ class BatchResult:
     body_T_eye_cov: np.ndarray  #: (6, 6) marginal covariance (rx, ry, rz, tx, ty, tz)
     residual_rmse_m: float
     pairs: int
-    error: float  #: the graph's total error at the solution
+    error: float  #: this user's share of the graph's error at the solution
     segments: int  #: chain segments (1 + relocalisations found)
 
 
@@ -244,8 +244,7 @@ class _User:
 
 @dataclass
 class _Solution:
-    error: float  #: the graph's total error
-    per_user_error: list[float]  #: each user's share, per sample
+    per_user_error: list[float]  #: each user's share of the graph's error, per sample
     graph: object
     values: object
     users: list[tuple]  #: per user: (keyframe indices used, (stamps, a, b), breaks)
@@ -316,9 +315,10 @@ def calibrate_users(recordings: list[tuple[Trajectory, Trajectory]],
             counts.append(len(aa))
         values, err = _solve(graph, values, iterations or params.max_iterations,
                              params.tolerance)
-        return _Solution(err, [g.error(values) / n for g, n in zip(subgraphs, counts,
-                                                                   strict=True)],
-                         graph, values, parts)
+        # one user's share is the whole (no second pass over the factors)
+        shares = [err / counts[0]] if len(users) == 1 else [
+            g.error(values) / n for g, n in zip(subgraphs, counts, strict=True)]
+        return _Solution(shares, graph, values, parts)
 
     # first pass: jumps judged with the initial body_T_eye, whose error makes the alignment
     # the samples imply wobble with the head's rotation, so with looser thresholds
