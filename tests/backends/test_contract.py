@@ -46,9 +46,8 @@ def _errors(replayed, user, start_s=5.0):
     ok = np.isfinite(est[:, 0, 0]) & (np.nan_to_num(when) > start_s)
     truth = user.headset.world_T_track.interpolate(when[ok]).poses
     est = est[ok]
-    ok = slice(None)
-    pos = np.linalg.norm(est[ok, :3, 3] - truth[ok, :3, 3], axis=1)
-    yaw = np.degrees(np.abs(np.angle(np.exp(1j * (geo.yaw_of(est[ok]) - geo.yaw_of(truth[ok]))))))
+    pos = np.linalg.norm(est[:, :3, 3] - truth[:, :3, 3], axis=1)
+    yaw = np.degrees(np.abs(np.angle(np.exp(1j * (geo.yaw_of(est) - geo.yaw_of(truth))))))
     return pos, yaw
 
 
