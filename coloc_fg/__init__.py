@@ -6,6 +6,6 @@ are imported by the modules that need them, when they are used.
 
 from .errors import ColocError
 from .trajectory import Trajectory, associate
+from .version import __version__
 
 __all__ = ["ColocError", "Trajectory", "associate", "__version__"]
-__version__ = "0.1.0"

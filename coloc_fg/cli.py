@@ -8,7 +8,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import signal
 import sys
+import threading
 from collections.abc import Sequence
 
 from .errors import ColocError
@@ -134,29 +136,24 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override one config value, e.g. --set seeds=[0,1,2] (repeatable)")
     p.add_argument("--force", action="store_true",
-                   help="replace an existing --out folder (all of it) with the new results")
+                   help="replace the results in an --out folder made by coloc-fg (only the "
+                   "files it wrote there)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_run)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    import shutil
-    import tempfile
     from pathlib import Path
 
     from .config import load_config
-    from .errors import ConfigError
     from .experiment import format_tables, run_experiment, trajectory_figure, write_outputs
+    from .output_folder import OutputFolder
 
     cfg = load_config(args.config, args.set)
-    out = Path(args.out or f"results/{cfg.experiment}")
-    if (out / "results.csv").exists() and not args.force:
-        raise ConfigError(f"{out}: already holds results.csv; choose another --out or pass "
-                          "--force to replace it")
-    out.parent.mkdir(parents=True, exist_ok=True)
-    tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
+    folder = OutputFolder.open(Path(args.out or f"results/{cfg.experiment}"), force=args.force)
     try:
-        figures = tmp / "figures"
+        staging = folder.staging
+        figures = staging / "figures"
         drawn: set[str] = set()
 
         total = sum(spec.runs for spec in cfg.scenarios) * len(cfg.seeds)
@@ -180,17 +177,14 @@ def _cmd_run(args: argparse.Namespace) -> int:
             bar.close()
         strategies = [s.column for s in cfg.strategies]
         tables = format_tables(rows, strategies)
-        write_outputs(tmp, cfg, rows)
-        (tmp / "tables.txt").write_text(tables)
-        if out.exists():
-            shutil.rmtree(out)
-        tmp.rename(out)
+        write_outputs(staging, cfg, rows)
+        (staging / "tables.txt").write_text(tables)
+        written = folder.publish()
     except BaseException:
-        shutil.rmtree(tmp, ignore_errors=True)
+        folder.abandon()
         raise
     print(tables)
-    print(f"wrote {out / 'results.csv'} ({len(rows)} rows), {out / 'config.resolved.yaml'}"
-          + (f", figures in {out / 'figures'}" if cfg.figures else ""))
+    print(f"wrote {len(rows)} rows; files: " + ", ".join(str(f) for f in written))
     return 0
 
 
@@ -299,20 +293,40 @@ def _one_line_warning(message, category, filename, lineno, file=None, line=None)
     return f"coloc-fg: warning: {message}\n"
 
 
+class Interrupted(KeyboardInterrupt):
+    """SIGTERM or SIGHUP, raised where the program is, so that it cleans up as on Ctrl-C."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+def _raise_interrupted(signum: int, frame: object) -> None:
+    raise Interrupted(signum)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     import warnings
 
     warnings.formatwarning = _one_line_warning
     parser = build_parser()
     args = parser.parse_args(argv)
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in (signal.SIGTERM, signal.SIGHUP):
+            previous[sig] = signal.signal(sig, _raise_interrupted)
     try:
         return int(args.func(args))
     except ColocError as exc:
         print(f"coloc-fg: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
-        print("coloc-fg: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        signum = exc.signum if isinstance(exc, Interrupted) else signal.SIGINT
+        print(f"coloc-fg: interrupted ({signal.Signals(signum).name})", file=sys.stderr)
+        return 128 + signum
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
 
 
 if __name__ == "__main__":  # pragma: no cover

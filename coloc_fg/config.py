@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 import types
 import typing
 from collections.abc import Mapping, Sequence
@@ -276,6 +277,9 @@ def _paper_strategies() -> list[StrategySpec]:
             StrategySpec("smoothed", "smoothed_ekf", {"backend": "filterpy_ekf"})]
 
 
+_PLAIN_NAME = re.compile(r"[A-Za-z0-9_.-]+")
+
+
 @dataclass(frozen=True)
 class ExperimentConfig:
     """An experiment: scenarios x seeds x strategies, on the simulator.
@@ -302,6 +306,9 @@ class ExperimentConfig:
     recordings: list[RecordingSpec] = field(default_factory=list)  #: real data to evaluate
 
     def __post_init__(self) -> None:
+        if not _PLAIN_NAME.fullmatch(self.experiment) or set(self.experiment) == {"."}:
+            raise ValueError(f"experiment: expected a plain name (letters, digits, '_', '-', "
+                             f"'.'; it names the results folder), got {self.experiment!r}")
         if not self.seeds:
             raise ValueError("seeds must list at least one seed")
         if not (self.scenarios or self.recordings) or not self.strategies:

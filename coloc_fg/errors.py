@@ -39,6 +39,10 @@ class ConfigError(ColocError, ValueError):
     """A configuration value is missing, of the wrong type, or out of range."""
 
 
+class OutputError(ColocError):
+    """A results folder cannot be used: it is not coloc-fg's, or would be overwritten."""
+
+
 class RegistryError(ColocError, KeyError):
     """An unknown name was asked of a registry; the message lists what exists."""
 

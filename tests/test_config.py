@@ -48,6 +48,8 @@ def test_resolved_config_round_trips(tmp_path):
     ("calibration: {compare: [truth]}\n", "compare: unknown calibration method 'truth'"),
     ("[1, 2]\n", "expected a mapping of settings at the top level"),
     ("seeds: [0\n", "not valid YAML"),
+    ("experiment: ../x\n", "experiment: expected a plain name"),
+    ("experiment: ..\n", "experiment: expected a plain name"),
 ])
 def test_bad_configs_name_the_file_and_key(tmp_path, text, message):
     path = tmp_path / "bad.yaml"

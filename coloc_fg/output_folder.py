@@ -1,0 +1,176 @@
+"""Results folders: coloc-fg writes, replaces and deletes only what it created.
+
+Rules (each refusal is a :class:`~coloc_fg.errors.OutputError`, before anything runs):
+
+- a folder coloc-fg made carries a small marker file, ``.coloc-fg``, listing the files it
+  wrote there; only those are ever replaced or deleted;
+- an existing folder that is not empty and has no marker is never written into, with or
+  without ``--force``; an empty one is taken (and marked);
+- a folder of coloc-fg's that already holds results is replaced only with ``--force``, one that
+  holds an interrupted run only with ``--force`` (start over) or ``--resume`` (continue);
+- ``.``, the working folder's parents, the home folder (and its parents) and ``/`` are refused
+  whatever they hold, and so is a path that names an existing file.
+
+While a run is going, its finished cells and staged outputs live in the hidden ``.partial``
+folder inside the results folder; :meth:`OutputFolder.publish` moves the outputs into place
+(each file atomically, ``results.csv`` last) when the run has finished, so a folder shows
+results only once they are complete. Files and folders get the user's normal permissions
+(``0666``/``0777`` less the umask).
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import tempfile
+from pathlib import Path
+
+from .errors import OutputError
+from .version import __version__
+
+MARKER = ".coloc-fg"
+PARTIAL = ".partial"
+RESULTS = "results.csv"
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def atomic_write(path: Path, data: bytes) -> None:
+    """Write ``data`` to ``path`` atomically (a temporary file beside it, then a rename), with
+    the permissions a plain ``open`` would give."""
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            f.write(data)
+        os.chmod(tmp, 0o666 & ~_umask())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def refusal(path: Path) -> str | None:
+    """Why ``path`` may never be a results folder (None if it may)."""
+    p = path.expanduser().resolve()
+    if p == Path(p.anchor):
+        return "is the file system root"
+    home = Path.home().resolve()
+    if p == home or p in home.parents:
+        return "is your home folder or one of its parents"
+    cwd = Path.cwd().resolve()
+    if p == cwd or p in cwd.parents:
+        return "is the working folder or one of its parents"
+    if p.exists() and not p.is_dir():
+        return "is an existing file, not a folder"
+    return None
+
+
+class OutputFolder:
+    """A results folder of coloc-fg's; open one with :meth:`open`."""
+
+    def __init__(self, path: Path, created: bool, manifest: list[str]):
+        self.path = path
+        self.created = created  #: this process made the folder
+        self.manifest = manifest  #: files coloc-fg wrote here (relative paths)
+
+    # --- opening ---------------------------------------------------------------------------
+
+    @classmethod
+    def open(cls, path: str | Path, force: bool = False, resume: bool = False
+             ) -> OutputFolder:
+        """Check ``path`` against the rules above and make it ready for a run."""
+        p = Path(path).expanduser()
+        why = refusal(p)
+        if why is not None:
+            raise OutputError(f"--out {path}: {why}; name a new folder for the results")
+        created = not p.exists()
+        if not created and any(p.iterdir()) and not (p / MARKER).is_file():
+            raise OutputError(
+                f"--out {path}: the folder exists, is not empty and was not made by coloc-fg "
+                f"(no {MARKER} marker); coloc-fg writes only into new or empty folders or its "
+                "own, with or without --force: name another folder")
+        manifest = cls._read_manifest(p) if not created else []
+        finished = (p / RESULTS).is_file()
+        partial = (p / PARTIAL).is_dir()
+        if not (force or resume):
+            if finished:
+                raise OutputError(f"--out {path}: already holds {RESULTS}; choose another "
+                                  "--out or pass --force to replace it")
+            if partial:
+                raise OutputError(f"--out {path}: holds an interrupted run; pass --resume to "
+                                  "finish it or --force to start over")
+        p.mkdir(parents=True, exist_ok=True)
+        folder = cls(p, created, manifest)
+        if force and partial:
+            shutil.rmtree(p / PARTIAL)
+        folder._write_manifest()
+        return folder
+
+    @staticmethod
+    def _read_manifest(p: Path) -> list[str]:
+        marker = p / MARKER
+        if not marker.is_file():
+            return []  # an empty folder: ours from now on
+        try:
+            data = json.loads(marker.read_text(encoding="utf-8"))
+            files = data["files"]
+            if not isinstance(files, list) or not all(isinstance(f, str) for f in files):
+                raise TypeError
+        except (OSError, ValueError, KeyError, TypeError):
+            raise OutputError(f"{marker}: not a coloc-fg marker (expected JSON with a list "
+                              "'files'); remove the folder by hand if it is yours") from None
+        return files
+
+    def _write_manifest(self) -> None:
+        data = {"written_by": f"coloc-fg {__version__}", "files": sorted(set(self.manifest))}
+        atomic_write(self.path / MARKER, (json.dumps(data, indent=1) + "\n").encode())
+
+    # --- staging and publishing -------------------------------------------------------------
+
+    @property
+    def staging(self) -> Path:
+        """Where a run's outputs are written before :meth:`publish` (made on first use)."""
+        s = self.path / PARTIAL / "out"
+        s.mkdir(parents=True, exist_ok=True)
+        return s
+
+    def publish(self) -> list[Path]:
+        """Move the staged outputs into place, ``results.csv`` last; delete what an earlier run
+        wrote here and this one did not; drop ``.partial``. Returns the files written."""
+        staged = sorted((f.relative_to(self.staging) for f in self.staging.rglob("*")
+                         if f.is_file()), key=lambda r: (r.as_posix() == RESULTS, r.as_posix()))
+        written = []
+        for rel in staged:
+            dst = self.path / rel
+            dst.parent.mkdir(parents=True, exist_ok=True)
+            os.replace(self.staging / rel, dst)
+            self.manifest.append(rel.as_posix())
+            self._write_manifest()
+            written.append(dst)
+        new = {r.as_posix() for r in staged}
+        for old in sorted(set(self.manifest) - new):
+            stale = self.path / old
+            stale.unlink(missing_ok=True)
+            for parent in stale.parents:
+                if parent == self.path or any(parent.iterdir()):
+                    break
+                parent.rmdir()
+        self.manifest = sorted(new)
+        self._write_manifest()
+        shutil.rmtree(self.path / PARTIAL, ignore_errors=True)
+        return written
+
+    def abandon(self) -> None:
+        """After a failed or interrupted run: drop the staged outputs; a folder this process
+        made and that holds nothing else is removed again."""
+        shutil.rmtree(self.path / PARTIAL / "out", ignore_errors=True)
+        partial = self.path / PARTIAL
+        if partial.is_dir() and not any(partial.iterdir()):
+            partial.rmdir()
+        if self.created and [f.name for f in self.path.iterdir()] == [MARKER]:
+            shutil.rmtree(self.path)
