@@ -6,8 +6,8 @@
   (the frame, the samples that arrived with it, the estimate) over a 1-minute session, one user;
   ``online_update_ms_median_30min``: the same over the last minute of a ``--minutes`` session
   (flat means the cost does not grow with the session);
-- ``online_ekf_ms_median``: the same for ``filterpy_ekf``;
-- ``batch_10min_s``: ``gtsam_batch`` (``body_T_eye``, clock offset, drifting chain) on a
+- ``online_kf_ms_median``: the same for ``filterpy_kf``;
+- ``batch_10min_s``: the ``graph`` calibration (``body_T_eye``, clock offset, drifting chain) on a
   ``--batch-minutes`` single-user session at 100 Hz;
 - ``full_resolve_over_fixed_lag``: re-solving the whole history at a mocap sample (what
   VINS-Fusion's global fusion does: LM on the same chain of built-in factors, after 1 minute
@@ -26,7 +26,7 @@ import time
 import numpy as np
 
 from coloc_fg.backends import make_backend
-from coloc_fg.backends.gtsam_batch import calibrate_graph
+from coloc_fg.calibration.graph import calibrate_graph
 from coloc_fg.sim import SimConfig, simulate
 
 
@@ -45,7 +45,7 @@ def online_costs(name: str, duration_s: float, last_s: float = 60.0) -> np.ndarr
         t0 = time.perf_counter()
         backend.add_frame(float(hs.stamps[k]), hs.poses[k])
         for j in meas[prev:cnt]:
-            backend.add_sample(float(m.capture_stamps[j]), m.poses[j])
+            backend.add_observation(float(m.capture_stamps[j]), m.world_T_body[j])
         backend.estimate()
         dt = time.perf_counter() - t0
         prev = cnt
@@ -87,7 +87,7 @@ def main() -> None:
     args = parser.parse_args()
     short = online_costs("gtsam_fixed_lag", 60.0)
     long = online_costs("gtsam_fixed_lag", 60.0 * args.minutes)
-    ekf = online_costs("filterpy_ekf", 60.0)
+    kf = online_costs("filterpy_kf", 60.0)
     user = simulate("patrol", SimConfig(duration_s=60.0 * args.batch_minutes), seed=2).users[0]
     t0 = time.perf_counter()
     res = calibrate_graph(user.headset.track_T_eye, user.mocap.trajectory())
@@ -98,7 +98,7 @@ def main() -> None:
         "online_update_ms_p99": round(float(np.percentile(short, 99)), 4),
         f"online_update_ms_median_{args.minutes:g}min": round(float(np.median(long)), 4),
         "online_update_ms_median_30min": round(float(np.median(long)), 4),
-        "online_ekf_ms_median": round(float(np.median(ekf)), 4),
+        "online_kf_ms_median": round(float(np.median(kf)), 4),
         f"batch_{args.batch_minutes:g}min_s": round(batch_s, 2),
         "batch_10min_s": round(batch_s, 2),
         "batch_calibration_error_mm": round(1000 * t_err, 3),

@@ -12,15 +12,22 @@ import signal
 import sys
 import threading
 from collections.abc import Sequence
+from pathlib import Path
 
-from .errors import ColocError
-
-DEFAULT_FORMATS = ("tum", "euroc")
+from .alignment import AlignMode
+from .calibration import CalibrationMethod, calibrate, load_calibration, save_calibration
+from .config import load_config
+from .errors import ColocError, ConfigError
+from .experiment import plan, run_experiment, write_outputs
+from .io import read_trajectory
+from .io.qtm_rt import QtmEmulator
+from .metrics import ate
+from .output_folder import OutputFolder
+from .sim.report import print_table, simulate_protocol_report
+from .version import __version__
 
 
 def _add_eval(sub: argparse._SubParsersAction) -> None:
-    from .metrics import ALIGN_MODES
-
     p = sub.add_parser(
         "eval",
         help="absolute trajectory error of EST against REF (evo-compatible figures)",
@@ -31,7 +38,7 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
     p.add_argument("est", help="estimated trajectory file")
     p.add_argument("--ref-format", default="tum", help="format of REF (default: tum)")
     p.add_argument("--est-format", default="tum", help="format of EST (default: tum)")
-    p.add_argument("--align", default="none", choices=ALIGN_MODES,
+    p.add_argument("--align", default="none", choices=[m.value for m in AlignMode],
                    help="alignment of EST onto REF before the error (default: none)")
     p.add_argument("--t-max-diff", type=float, default=0.01, metavar="S",
                    help="max. time difference [s] for associating stamps (default: 0.01)")
@@ -48,14 +55,9 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
-    from .io import read_trajectory
-    from .metrics import ate
-
     ref = read_trajectory(args.ref, args.ref_format)
     est = read_trajectory(args.est, args.est_format)
     if args.calibration:
-        from .calibration import load_calibration
-
         cal = load_calibration(args.calibration)
         # the eye pose the mocap implies, on the headset's clock
         ref = ref.shifted(-cal.clock_offset_s).compose(cal.body_T_eye, child="eye")
@@ -109,8 +111,6 @@ def _add_simulate(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_simulate(args: argparse.Namespace) -> int:
-    from .sim.report import print_table, simulate_protocol_report
-
     rows = simulate_protocol_report(
         seed=args.seed, rate_hz=args.rate_hz, repetitions=args.repetitions,
         n_users=args.users, scenarios=args.scenario,
@@ -143,48 +143,31 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
-    from pathlib import Path
-
-    from .config import load_config
-    from .experiment import format_tables, run_experiment, trajectory_figure, write_outputs
-    from .output_folder import OutputFolder
-
     cfg = load_config(args.config, args.set)
     folder = OutputFolder.open(Path(args.out or f"results/{cfg.experiment}"), force=args.force)
     try:
-        staging = folder.staging
-        figures = staging / "figures"
-        drawn: set[str] = set()
-
-        total = sum(spec.runs for spec in cfg.scenarios) * len(cfg.seeds)
         bar = None
         if not args.quiet and sys.stderr.isatty():
             from tqdm import tqdm
 
-            bar = tqdm(total=total, unit="run", file=sys.stderr)
+            bar = tqdm(total=len(plan(cfg)), unit="cell", file=sys.stderr)
 
-        def after_run(output) -> None:  # a figure of the first run of each scenario
-            if cfg.figures and output.spec.name not in drawn:
-                figures.mkdir(exist_ok=True)
-                trajectory_figure(figures / f"{output.spec.name}.png", output)
-                drawn.add(output.spec.name)
+        def progress(cell, result) -> None:
             if bar is not None:
-                bar.set_description(f"{output.spec.name} seed {output.seed} run {output.run}")
+                bar.set_description(cell.label)
                 bar.update(1)
 
-        rows = run_experiment(cfg, on_run=after_run)
+        result = run_experiment(cfg, on_cell=progress)
         if bar is not None:
             bar.close()
-        strategies = [s.column for s in cfg.strategies]
-        tables = format_tables(rows, strategies)
-        write_outputs(staging, cfg, rows)
-        (staging / "tables.txt").write_text(tables)
+        tables = write_outputs(folder.staging, cfg, result.rows, result.calibration_rows,
+                               result.figures)
         written = folder.publish()
     except BaseException:
         folder.abandon()
         raise
     print(tables)
-    print(f"wrote {len(rows)} rows; files: " + ", ".join(str(f) for f in written))
+    print(f"wrote {len(result.rows)} rows; files: " + ", ".join(str(f) for f in written))
     return 0
 
 
@@ -210,10 +193,6 @@ def _add_replay(sub: argparse._SubParsersAction) -> None:
 def _cmd_replay(args: argparse.Namespace) -> int:
     import asyncio
 
-    from .errors import ConfigError
-    from .io import read_trajectory
-    from .io.qtm_rt import QtmEmulator
-
     trajs = [read_trajectory(path, args.format) for path in args.recording]
     names = args.body or [t.child for t in trajs]
     if len(names) != len(trajs) or len(set(names)) != len(names):
@@ -236,8 +215,6 @@ def _cmd_replay(args: argparse.Namespace) -> int:
 
 
 def _add_calibrate(sub: argparse._SubParsersAction) -> None:
-    from .calibration import CALIBRATION_METHODS
-
     p = sub.add_parser(
         "calibrate",
         help="calibrate body_T_eye, the clock offset and the room alignment from recordings",
@@ -249,7 +226,7 @@ def _add_calibrate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("mocap", help="mocap (or robot) recording of the body on the headset")
     p.add_argument("--headset-format", required=True, help="e.g. quest-raw")
     p.add_argument("--mocap-format", required=True, help="e.g. rosbag:/my_ur5e/endeffpos")
-    p.add_argument("--method", default="graph", choices=CALIBRATION_METHODS,
+    p.add_argument("--method", default="graph", choices=[m.value for m in CalibrationMethod],
                    help="calibration method (default: graph, the factor graph)")
     p.add_argument("--clock-offset", type=float, metavar="S",
                    help="mocap clock minus headset clock [s] (default: estimated)")
@@ -258,9 +235,6 @@ def _add_calibrate(sub: argparse._SubParsersAction) -> None:
 
 
 def _cmd_calibrate(args: argparse.Namespace) -> int:
-    from .calibration import calibrate, save_calibration
-    from .io import read_trajectory
-
     headset = read_trajectory(args.headset, args.headset_format)
     mocap = read_trajectory(args.mocap, args.mocap_format)
     res = calibrate(headset, mocap, args.method, clock_offset_s=args.clock_offset)
@@ -277,8 +251,6 @@ def build_parser() -> argparse.ArgumentParser:
         prog="coloc-fg",
         description="Co-located multi-user VR: headset SLAM aligned to motion capture.",
     )
-    from . import __version__
-
     parser.add_argument("--version", action="version", version=f"coloc-fg {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     _add_run(sub)

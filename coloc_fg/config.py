@@ -9,124 +9,24 @@ expected. ``--set key.path=value`` overrides one value (the value is read as YAM
 from __future__ import annotations
 
 import dataclasses
-import math
 import re
-import types
 import typing
-from collections.abc import Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Literal, TypeVar
+from typing import Any, Literal
 
+import yaml
+
+from .calibration import CalibrationMethod
 from .errors import ConfigError
+from .io import references as reference_kinds
+from .params import build_dataclass, to_plain
 from .sharing import Network
 from .sim.headset import HeadsetModel
 from .sim.mocap import MocapModel
-from .sim.motion import WalkParams
-
-T = TypeVar("T")
-
-
-# --- generic conversion -------------------------------------------------------------------
-
-
-def _type_name(tp: Any) -> str:
-    return getattr(tp, "__name__", None) or str(tp).replace("typing.", "")
-
-
-def _convert(value: Any, tp: Any, path: str) -> Any:
-    origin = typing.get_origin(tp)
-    args = typing.get_args(tp)
-    if tp is Any:
-        return value
-    if origin in (typing.Union, types.UnionType):
-        if value is None and type(None) in args:
-            return None
-        errors = []
-        for arg in (a for a in args if a is not type(None)):
-            try:
-                return _convert(value, arg, path)
-            except ConfigError as exc:
-                errors.append(str(exc))
-        raise ConfigError(errors[0] if len(errors) == 1 else
-                          f"{path}: expected {_type_name(tp)}, got {value!r}")
-    if origin is Literal:
-        if value not in args:
-            raise ConfigError(f"{path}: expected one of {', '.join(map(repr, args))}, "
-                              f"got {value!r}")
-        return value
-    if dataclasses.is_dataclass(tp):
-        return build_dataclass(tp, value, path)  # type: ignore[arg-type]
-    if tp is bool:
-        if not isinstance(value, bool):
-            raise ConfigError(f"{path}: expected true or false, got {value!r}")
-        return value
-    if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{path}: expected an integer, got {value!r}")
-        return value
-    if tp is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{path}: expected a number, got {value!r}")
-        if not math.isfinite(value):
-            raise ConfigError(f"{path}: expected a finite number, got {value!r}")
-        return float(value)
-    if tp is str:
-        if not isinstance(value, str):
-            raise ConfigError(f"{path}: expected a string, got {value!r}")
-        return value
-    if origin in (list, tuple, Sequence):
-        if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)):
-            raise ConfigError(f"{path}: expected a list, got {value!r}")
-        if origin is tuple and args and args[-1] is not Ellipsis:
-            if len(value) != len(args):
-                raise ConfigError(f"{path}: expected a list of {len(args)} values, got "
-                                  f"{len(value)}")
-            return tuple(_convert(v, a, f"{path}[{i}]")
-                         for i, (v, a) in enumerate(zip(value, args, strict=True)))
-        item = args[0] if args else Any
-        items = [_convert(v, item, f"{path}[{i}]") for i, v in enumerate(value)]
-        return tuple(items) if origin is tuple else items
-    if origin in (dict, Mapping):
-        if not isinstance(value, Mapping):
-            raise ConfigError(f"{path}: expected a mapping, got {value!r}")
-        return dict(value)
-    raise ConfigError(f"{path}: cannot check values of type {_type_name(tp)}")
-
-
-def build_dataclass(cls: type[T], data: Any, path: str = "") -> T:
-    """An instance of dataclass ``cls`` from a mapping, every value checked."""
-    if data is None:
-        data = {}
-    if not isinstance(data, Mapping):
-        raise ConfigError(f"{path or 'config'}: expected a mapping, got {data!r}")
-    hints = typing.get_type_hints(cls)
-    fields = {f.name: f for f in dataclasses.fields(cls) if f.init}  # type: ignore[arg-type]
-    prefix = f"{path}." if path else ""
-    unknown = [k for k in data if k not in fields]
-    if unknown:
-        raise ConfigError(f"{prefix}{unknown[0]}: unknown key; expected one of "
-                          f"{', '.join(sorted(fields))}")
-    kwargs = {name: _convert(value, hints[name], f"{prefix}{name}")
-              for name, value in data.items()}
-    try:
-        return cls(**kwargs)
-    except (ConfigError, ValueError) as exc:
-        raise ConfigError(f"{path}: {exc}" if path else str(exc)) from None
-
-
-def to_plain(obj: Any) -> Any:
-    """Dataclasses, tuples and numpy scalars as plain YAML-able values."""
-    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return {f.name: to_plain(getattr(obj, f.name)) for f in dataclasses.fields(obj)}
-    if isinstance(obj, (list, tuple)):
-        return [to_plain(v) for v in obj]
-    if isinstance(obj, dict):
-        return {k: to_plain(v) for k, v in obj.items()}
-    if hasattr(obj, "item") and callable(obj.item):
-        return obj.item()
-    return obj
-
+from .sim.walk import WalkParams
+from .strategies import registry as strategy_registry
 
 # --- the experiment schema ----------------------------------------------------------------
 
@@ -169,34 +69,21 @@ class StrategySpec:
         return self.label or self.name
 
 
-def _calibration_methods() -> tuple[str, ...]:
-    from .calibration import CALIBRATION_METHODS
-
-    return CALIBRATION_METHODS
-
-
 @dataclass(frozen=True)
 class CalibrationSpec:
     """How each user's ``body_T_eye`` and clock offset are obtained before the session."""
 
-    method: str = "paper"  #: a calibration method, or ``truth`` to use the simulator's
+    #: a calibration method, or ``truth`` to use the simulator's
+    method: CalibrationMethod | Literal["truth"] = CalibrationMethod.PAPER
     duration_s: float = 60.0  #: length of the simulated calibration recording
     #: methods compared on every calibration recording (default: all but the slower graph)
-    compare: list[str] = field(default_factory=lambda: [
-        m for m in _calibration_methods() if m != "graph"])
+    compare: list[CalibrationMethod] = field(default_factory=lambda: [
+        m for m in CalibrationMethod if m != CalibrationMethod.GRAPH])
     #: multi-user runs: ``graph`` calibrates all users' recordings in one graph with one
     #: clock offset (their headsets on one clock, as the simulator's are)
     shared_clock_offset: bool = False
 
     def __post_init__(self) -> None:
-        known = _calibration_methods()
-        if self.method not in (*known, "truth"):
-            raise ValueError(f"method: unknown calibration method {self.method!r}; known: "
-                             f"truth, {', '.join(known)}")
-        for m in self.compare:
-            if m not in known:
-                raise ValueError(f"compare: unknown calibration method {m!r}; known: "
-                                 f"{', '.join(known)}")
         if not self.duration_s >= 10.0:
             raise ValueError(f"duration_s must be >= 10 s, got {self.duration_s}")
 
@@ -227,32 +114,61 @@ class FileSpec:
 
 
 @dataclass(frozen=True)
-class RecordingSpec:
-    """One user's recorded session: what the headset tracked and what the mocap saw.
+class ReferenceSpec:
+    """A recorded reference read by a reference kind: ``mocap`` (built in: a trajectory file
+    of the body, ``options: {format: ..., latency_ms: ...}``) or one a package registers under
+    the entry-point group ``coloc_fg.references``. Its stamps are as recorded, on the
+    reference's clock."""
 
-    The mocap file gives capture stamps; arrival stamps come from ``mocap_arrival`` (the same
-    stream stamped when it was received, e.g. a bag's record time) or are capture +
-    ``latency_ms``. ``calibration_headset``/``calibration_mocap`` name a separate calibration
-    recording of the same rig; without them the session's own data is calibrated.
+    kind: str
+    path: str  #: relative to the config file
+    options: dict[str, Any] = field(default_factory=dict)  #: the kind's reader arguments
+
+    def __post_init__(self) -> None:
+        if self.kind not in reference_kinds:
+            raise ValueError(f"kind: unknown reference kind {self.kind!r}; known: "
+                             f"{', '.join(reference_kinds.names())}")
+
+
+@dataclass(frozen=True)
+class RecordingSpec:
+    """One user's recorded session: what the headset tracked and what the reference saw.
+
+    The reference is either ``mocap`` (a trajectory file of the body, capture stamps; arrival
+    stamps come from ``mocap_arrival``, the same stream stamped when it was received, e.g. a
+    bag's record time, or are capture + ``latency_ms``) or ``reference`` (any reference kind,
+    :class:`ReferenceSpec`). ``calibration_headset`` with ``calibration_mocap`` or
+    ``calibration_reference`` name a separate calibration recording of the same rig; without
+    them the session's own data is calibrated.
     """
 
     name: str
     headset: FileSpec
-    mocap: FileSpec
+    mocap: FileSpec | None = None
     mocap_arrival: FileSpec | None = None
     latency_ms: float = 0.0
+    reference: ReferenceSpec | None = None
     calibration_headset: FileSpec | None = None
     calibration_mocap: FileSpec | None = None
+    calibration_reference: ReferenceSpec | None = None
 
     def __post_init__(self) -> None:
-        if (self.calibration_headset is None) != (self.calibration_mocap is None):
-            raise ValueError("give both calibration_headset and calibration_mocap, or neither")
+        if (self.mocap is None) == (self.reference is None):
+            raise ValueError("give the reference as either mocap or reference (one of them)")
+        if self.mocap_arrival is not None and self.mocap is None:
+            raise ValueError("mocap_arrival goes with mocap")
+        calibration_refs = sum(r is not None for r in (self.calibration_mocap,
+                                                       self.calibration_reference))
+        if calibration_refs > 1 or (self.calibration_headset is None) != (calibration_refs == 0):
+            raise ValueError("give calibration_headset with one of calibration_mocap or "
+                             "calibration_reference, or none of them")
         if self.latency_ms < 0:
             raise ValueError(f"latency_ms must be >= 0, got {self.latency_ms}")
 
-    def files(self) -> dict[str, FileSpec]:
-        keys = ("headset", "mocap", "mocap_arrival", "calibration_headset",
-                "calibration_mocap")
+    def files(self) -> dict[str, FileSpec | ReferenceSpec]:
+        """The recording's files by key (each has a ``path``)."""
+        keys = ("headset", "mocap", "mocap_arrival", "reference", "calibration_headset",
+                "calibration_mocap", "calibration_reference")
         return {k: getattr(self, k) for k in keys if getattr(self, k) is not None}
 
 
@@ -274,7 +190,7 @@ def _paper_scenarios() -> list[ScenarioSpec]:
 def _paper_strategies() -> list[StrategySpec]:
     return [StrategySpec("one_time"), StrategySpec("continuous"), StrategySpec("threshold"),
             StrategySpec("smoothed", params={"backend": "gtsam_fixed_lag"}),
-            StrategySpec("smoothed", "smoothed_ekf", {"backend": "filterpy_ekf"})]
+            StrategySpec("smoothed", "smoothed_kf", {"backend": "filterpy_kf"})]
 
 
 _PLAIN_NAME = re.compile(r"[A-Za-z0-9_.-]+")
@@ -324,15 +240,13 @@ class ExperimentConfig:
         names = [s.name for s in self.scenarios]
         if len(set(names)) != len(names):
             raise ValueError(f"scenario names must be unique, got {names}")
-        from .strategies import registry
-
         resolved = []
         for i, s in enumerate(self.strategies):
-            if s.name not in registry:
+            if s.name not in strategy_registry:
                 raise ValueError(f"strategies[{i}].name: unknown strategy {s.name!r}; "
-                                 f"known: {', '.join(registry.names())}")
-            params = build_dataclass(registry.get(s.name).Params, s.params,
-                                     f"strategies[{i}].params")
+                                 f"known: {', '.join(strategy_registry.names())}")
+            params = strategy_registry.get(s.name).build_params(s.params,
+                                                                f"strategies[{i}].params")
             resolved.append(StrategySpec(s.name, s.label, to_plain(params)))
         object.__setattr__(self, "strategies", resolved)
 
@@ -341,8 +255,6 @@ class ExperimentConfig:
 
 
 def _parse_override(text: str) -> tuple[list[str], Any]:
-    import yaml
-
     key, sep, raw = text.partition("=")
     if not sep or not key.strip():
         raise ConfigError(f"--set {text!r}: expected key.path=value")
@@ -385,8 +297,6 @@ def apply_overrides(data: dict[str, Any], overrides: Sequence[str]) -> dict[str,
 def load_config(path: str | Path | None, overrides: Sequence[str] = ()) -> ExperimentConfig:
     """Read a YAML experiment file (or the built-in defaults for None), apply overrides,
     validate. Errors name the file and the key path."""
-    import yaml
-
     data: Any = {}
     where = "built-in defaults"
     if path is not None:
@@ -440,6 +350,4 @@ def _resolve_paths(config: ExperimentConfig, base: Path) -> ExperimentConfig:
 
 def dump_config(config: ExperimentConfig) -> str:
     """The fully resolved config as YAML (every default filled in)."""
-    import yaml
-
     return yaml.safe_dump(to_plain(config), sort_keys=False)

@@ -12,6 +12,8 @@ Tangent vectors of SE(3) are ordered ``(rx, ry, rz, tx, ty, tz)``, as in GTSAM.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.spatial.transform import Rotation
@@ -250,6 +252,22 @@ def yaw_of(rotations_or_poses: ArrayLike) -> FloatArray:
     """Yaw [rad] about +Z of the x (forward) axis, in (-pi, pi]."""
     m = np.asarray(rotations_or_poses, dtype=float)
     return np.arctan2(m[..., 1, 0], m[..., 0, 0])
+
+
+def heading(pose: ArrayLike) -> float:
+    """Yaw [rad] of one pose or rotation, as a float (:func:`yaw_of` for stacks)."""
+    return math.atan2(pose[1][0], pose[0][0])
+
+
+def wrap_angle(angle: ArrayLike) -> FloatArray:
+    """Angles [rad] wrapped to [-pi, pi) (a float stays a float)."""
+    return (angle + np.pi) % (2 * np.pi) - np.pi
+
+
+def rotate_z(yaw: float, v: ArrayLike) -> FloatArray:
+    """The 3-vector ``v`` turned about +Z by ``yaw`` [rad] (one vector; fast for scalars)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]])
 
 
 def roll_pitch_of(rotations_or_poses: ArrayLike) -> tuple[FloatArray, FloatArray]:

@@ -1,88 +1,21 @@
-"""Trajectory metrics: ATE and RPE (equal to evo's where evo has them), latency, correction
-steps, jitter, and the multi-user contact errors.
-
-Alignment modes for ATE (``est`` is moved onto ``ref``):
-
-``none``    no alignment: the error of the trajectories as given (the co-location error).
-``se3``     rigid Umeyama alignment of the positions (evo ``--align``).
-``sim3``    Umeyama with scale (evo ``--align --correct_scale``).
-``posyaw``  position + yaw only, roll and pitch kept: the paper's level-floor alignment.
-``origin``  the first matched pose of ``est`` is put on the first of ``ref`` (evo
-            ``--align_origin``).
+"""Trajectory metrics: ATE and RPE (equal to evo's where evo has them), correction steps,
+jitter, and the multi-user contact errors. (Latency by cross-correlation is
+:mod:`coloc_fg.latency`; the alignments ATE can apply are :class:`coloc_fg.alignment.AlignMode`.)
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 
 from . import geometry as geo
-from .errors import AssociationError, TrajectoryError
+from .alignment import AlignMode, alignment_transform, apply_alignment
+from .errors import TrajectoryError
 from .trajectory import Trajectory, associate
 
-AlignMode = Literal["none", "se3", "sim3", "posyaw", "origin"]
-ALIGN_MODES: tuple[str, ...] = ("none", "se3", "sim3", "posyaw", "origin")
 FloatArray = geo.FloatArray
-
-
-# --- alignment ----------------------------------------------------------------------------
-
-
-def umeyama(
-    src: FloatArray, dst: FloatArray, with_scale: bool = False
-) -> tuple[FloatArray, FloatArray, float]:
-    """Least-squares ``dst ~ s R src + t`` for point sets (N, 3) (Umeyama 1991)."""
-    if len(src) < 3:
-        raise AssociationError(f"alignment needs at least 3 matched positions, got {len(src)}")
-    mu_s, mu_d = src.mean(axis=0), dst.mean(axis=0)
-    xs, xd = src - mu_s, dst - mu_d
-    cov = xd.T @ xs / len(src)
-    u, d, vt = np.linalg.svd(cov)
-    s_mat = np.eye(3)
-    if np.linalg.det(u) * np.linalg.det(vt) < 0:
-        s_mat[2, 2] = -1.0
-    rot = u @ s_mat @ vt
-    scale = float(np.trace(np.diag(d) @ s_mat) / np.mean(np.sum(xs**2, axis=1))) \
-        if with_scale else 1.0
-    trans = mu_d - scale * rot @ mu_s
-    return rot, trans, scale
-
-
-def posyaw_alignment(src: FloatArray, dst: FloatArray) -> tuple[FloatArray, FloatArray]:
-    """Least-squares ``dst ~ Rz(yaw) src + t``: rotation about +Z only (closed form)."""
-    if len(src) < 2:
-        raise AssociationError(f"alignment needs at least 2 matched positions, got {len(src)}")
-    mu_s, mu_d = src.mean(axis=0), dst.mean(axis=0)
-    a, b = src - mu_s, dst - mu_d
-    yaw = np.arctan2(np.sum(a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]),
-                     np.sum(a[:, 0] * b[:, 0] + a[:, 1] * b[:, 1]))
-    rot = geo.rot_z(yaw)
-    return rot, mu_d - rot @ mu_s
-
-
-def alignment_transform(ref: Trajectory, est: Trajectory, align: str) -> tuple[FloatArray, float]:
-    """The (4, 4) transform and scale that move matched ``est`` onto ``ref``."""
-    if align == "none":
-        return np.eye(4), 1.0
-    if align in ("se3", "sim3"):
-        rot, trans, scale = umeyama(est.positions, ref.positions, with_scale=align == "sim3")
-        return geo.make_pose(rot, trans), scale
-    if align == "posyaw":
-        rot, trans = posyaw_alignment(est.positions, ref.positions)
-        return geo.make_pose(rot, trans), 1.0
-    if align == "origin":
-        return ref.poses[0] @ geo.inverse(est.poses[0]), 1.0
-    raise AssociationError(f"unknown alignment {align!r}; known: {', '.join(ALIGN_MODES)}")
-
-
-def apply_alignment(traj: Trajectory, transform: FloatArray, scale: float = 1.0) -> Trajectory:
-    """``transform`` applied to every pose, positions scaled by ``scale`` first (Sim(3))."""
-    poses = np.array(traj.poses)
-    poses[:, :3, 3] *= scale
-    return traj.replace(poses=transform @ poses)
 
 
 # --- ATE ----------------------------------------------------------------------------------
@@ -114,7 +47,7 @@ class AteResult:
     rot_median_deg: float
     rot_max_deg: float
     matched: int
-    align: str
+    align: AlignMode
     scale: float
     transform: FloatArray = field(repr=False)
     stamps: FloatArray = field(repr=False)
@@ -134,7 +67,7 @@ class AteResult:
 def ate(
     ref: Trajectory,
     est: Trajectory,
-    align: str = "none",
+    align: AlignMode | str = AlignMode.NONE,
     t_max_diff: float = 0.01,
     t_offset: float = 0.0,
     association: Literal["nearest", "interpolate"] = "nearest",
@@ -146,10 +79,22 @@ def ate(
     the rotation).
     """
     r, e = associate(ref, est, max_diff=t_max_diff, offset=t_offset, method=association)
-    transform, scale = alignment_transform(r, e, align)
-    e = apply_alignment(e, transform, scale)
-    trans_err = np.linalg.norm(e.positions - r.positions, axis=1)
-    rel_rot = np.swapaxes(r.rotations, 1, 2) @ e.rotations
+    return ate_paired(r, e, align)
+
+
+def ate_paired(ref: Trajectory, est: Trajectory, align: AlignMode | str = AlignMode.NONE
+               ) -> AteResult:
+    """:func:`ate` of two trajectories already paired sample by sample (``ref[i]`` and
+    ``est[i]`` are one instant): no time association."""
+    if len(ref) != len(est) or not len(ref):
+        raise TrajectoryError(f"ate_paired needs two trajectories of the same, non-zero length "
+                              f"({ref.name}: {len(ref)}, {est.name}: {len(est)})")
+    align = AlignMode(align)
+    transform, scale = alignment_transform(ref, est, align)
+    if align != AlignMode.NONE:
+        est = apply_alignment(est, transform, scale)
+    trans_err = np.linalg.norm(est.positions - ref.positions, axis=1)
+    rel_rot = np.swapaxes(ref.rotations, 1, 2) @ est.rotations
     rot_err = np.degrees(geo.rotation_angle(rel_rot))
     t, rstat = _stats(trans_err), _stats(rot_err)
     return AteResult(
@@ -157,8 +102,8 @@ def ate(
         min_m=t["min"], max_m=t["max"],
         rot_rmse_deg=rstat["rmse"], rot_mean_deg=rstat["mean"],
         rot_median_deg=rstat["median"], rot_max_deg=rstat["max"],
-        matched=len(r), align=align, scale=scale, transform=transform,
-        stamps=r.stamps, errors_m=trans_err, errors_deg=rot_err,
+        matched=len(ref), align=align, scale=scale, transform=transform,
+        stamps=ref.stamps, errors_m=trans_err, errors_deg=rot_err,
     )
 
 
@@ -221,181 +166,11 @@ def rpe_by_distance(
     )
 
 
-# --- latency ------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class LatencyResult:
-    """How far ``delayed`` lags ``reference``: ``delayed(t) ~ reference(t - latency_s)``."""
-
-    latency_s: float
-    lag_frames: int
-    frame_s: float
-    correlation: float
-
-    @property
-    def latency_ms(self) -> float:
-        return self.latency_s * 1000.0
-
-
-def _angular_velocity(rotations: FloatArray, dt: FloatArray) -> FloatArray:
-    """Body-frame angular velocity [rad/s] between consecutive rotations (N-1, 3)."""
-    rel = np.swapaxes(rotations[:-1], 1, 2) @ rotations[1:]
-    from scipy.spatial.transform import Rotation
-
-    return Rotation.from_matrix(rel).as_rotvec() / dt[:, None]
-
-
-def _clean_for_latency(traj: Trajectory, max_rate_rad_s: float) -> Trajectory:
-    """Drop repeated stamps and samples whose rotation spikes (marker swaps, outliers)."""
-    src = traj.deduplicated()
-    if len(src) < 3:
-        return src
-    rate = np.linalg.norm(_angular_velocity(src.rotations, np.diff(src.stamps)), axis=1)
-    bad = np.zeros(len(src), dtype=bool)
-    bad[1:-1] = (rate[:-1] > max_rate_rad_s) & (rate[1:] > max_rate_rad_s)
-    return src[~bad]
-
-
-def _latency_signal(traj: Trajectory, grid: FloatArray, kind: str, cutoff_hz: float,
-                    max_gap_s: float) -> tuple[FloatArray, np.ndarray]:
-    """(n, d) low-passed signal on ``grid`` and (n,) mask of grid points away from gaps."""
-    from scipy.signal import butter, sosfiltfilt
-
-    dt = grid[1] - grid[0]
-    sampled = traj.interpolate(grid)
-    if kind == "angular_velocity":
-        sig = _angular_velocity(sampled.rotations, np.full(len(grid) - 1, dt))
-        sig = np.vstack([sig, sig[-1:]])
-    elif kind == "velocity":
-        sig = np.diff(sampled.positions, axis=0) / dt
-        sig = np.vstack([sig, sig[-1:]])
-    else:  # speed
-        sig = np.linalg.norm(np.diff(sampled.positions, axis=0), axis=1)[:, None] / dt
-        sig = np.vstack([sig, sig[-1:]])
-    idx = np.clip(np.searchsorted(traj.stamps, grid, side="right"), 1, len(traj) - 1)
-    gap = (traj.stamps[idx] - traj.stamps[idx - 1]) > max_gap_s
-    # a gap spoils the filtered signal around it: widen by the filter's support
-    widen = int(np.ceil(1.0 / cutoff_hz / dt))
-    bad = np.convolve(gap.astype(float), np.ones(2 * widen + 1), mode="same") > 0
-    sos = butter(4, cutoff_hz, fs=1.0 / dt, output="sos")
-    sig = sosfiltfilt(sos, sig, axis=0)
-    return sig - sig[~bad].mean(axis=0) if np.any(~bad) else sig, ~bad
-
-
-def _fourier_shifter(x: FloatArray, max_shift_s: float, dt: float
-                     ) -> Callable[[float], FloatArray]:
-    """``shift(s)`` = x(t + s) for |s| <= ``max_shift_s``: a band-limited (all-pass) shift,
-    zero-padded against wrap-around, with the spectrum computed once. Whole frames are an
-    exact index shift (what the Fourier shift gives then, without the transforms)."""
-    n = len(x)
-    n_fft = 1 << int(np.ceil(np.log2(n + 2 * max_shift_s / dt + 64)))
-    freqs = np.fft.rfftfreq(n_fft, dt)
-    spec = np.fft.rfft(x, n=n_fft, axis=0)
-
-    def shift(shift_s: float) -> FloatArray:
-        frames = shift_s / dt
-        k = int(round(frames))
-        if abs(frames - k) < 1e-9:
-            out = np.zeros_like(x)
-            if k >= 0:
-                out[:n - k] = x[k:]
-            else:
-                out[-k:] = x[:n + k]
-            return out
-        phase = np.exp(2j * np.pi * freqs * shift_s)[:, None]
-        return np.fft.irfft(spec * phase, n=n_fft, axis=0)[:n]
-
-    return shift
-
-
-def estimate_latency(
-    reference: Trajectory,
-    delayed: Trajectory,
-    rate_hz: float = 100.0,
-    max_lag_s: float = 0.5,
-    subframe: bool = True,
-    signal: Literal["angular_velocity", "speed", "velocity"] = "angular_velocity",
-    cutoff_hz: float = 4.0,
-    max_gap_s: float = 0.05,
-    max_rate_rad_s: float = 20.0,
-) -> LatencyResult:
-    """Latency of ``delayed`` behind ``reference`` by cross-correlating their motion.
-
-    Neither trajectory needs to be in the other's frame, nor on the same body of a rigid
-    rig: the default signal is the angular velocity in each body's own frame, which is the
-    same for rigidly attached bodies up to one fixed rotation (fitted at every lag by the
-    Kabsch method), whatever world frame each is expressed in. ``speed`` (the norm of the
-    linear velocity) is the alternative for trajectories without meaningful rotation, and
-    ``velocity`` compares the velocity vectors, for two trajectories of the same point in the
-    same frame (a displayed pose against the truth): unlike positions, velocities are blind
-    to a constant offset and nearly so to a small yaw error.
-
-    Both are resampled at ``rate_hz`` over their common span and low-passed at
-    ``cutoff_hz``. Samples that spike faster than ``max_rate_rad_s`` (marker swaps) are
-    dropped first, and stretches near gaps longer than ``max_gap_s`` (dropouts) are left out
-    of the comparison. The integer lag (frames of ``1 / rate_hz``, as the paper reports: 7
-    frames at 100 Hz) minimises the squared difference within ``max_lag_s``; ``subframe``
-    refines it continuously, shifting by a Fourier phase ramp: an all-pass shift, unlike
-    linear interpolation, which damps noise at half-frame shifts and biases the result
-    towards them.
-    """
-    if signal not in ("angular_velocity", "speed", "velocity"):
-        raise TrajectoryError(f"unknown latency signal {signal!r}: use 'angular_velocity', "
-                              "'speed' or 'velocity'")
-    ref = _clean_for_latency(reference, max_rate_rad_s)
-    dly = _clean_for_latency(delayed, max_rate_rad_s)
-    t0 = max(ref.stamps[0], dly.stamps[0])
-    t1 = min(ref.stamps[-1], dly.stamps[-1])
-    frame_s = 1.0 / rate_hz
-    max_lag = int(round(max_lag_s * rate_hz))
-    if t1 - t0 < 4 * max_lag_s + 2.0:
-        raise TrajectoryError(
-            f"{reference.name} and {delayed.name} overlap for {max(t1 - t0, 0):.3f} s; "
-            f"latency estimation up to {max_lag_s} s needs at least {4 * max_lag_s + 2:.3f} s"
-        )
-    grid = t0 + np.arange(int(np.floor((t1 - t0) / frame_s))) * frame_s
-    grid = grid[grid <= t1]  # rounding must not step past the common span
-    a, ok_a = _latency_signal(ref, grid, signal, cutoff_hz, max_gap_s)
-    b, ok_b = _latency_signal(dly, grid, signal, cutoff_hz, max_gap_s)
-    inner = np.zeros(len(grid), dtype=bool)
-    inner[max_lag + 1: len(grid) - max_lag - 1] = True
-    shifted = _fourier_shifter(b, (max_lag + 1) * frame_s, frame_s)
-
-    def cost(lag_s: float) -> tuple[float, float]:
-        k = int(round(lag_s / frame_s))
-        use = inner & ok_a & np.roll(ok_b, -k)
-        if use.sum() < 10:
-            return np.inf, 0.0
-        bs = shifted(lag_s)[use]
-        aa = a[use]
-        if signal == "angular_velocity":
-            u, _, vt = np.linalg.svd(bs.T @ aa)
-            d = np.diag([1.0, 1.0, np.sign(np.linalg.det(u @ vt))])
-            bs = bs @ (u @ d @ vt)
-        resid = float(np.mean(np.sum((aa - bs) ** 2, axis=1)))
-        corr = float(np.sum(aa * bs) / np.sqrt(np.sum(aa**2) * np.sum(bs**2) + 1e-300))
-        return resid, corr
-
-    lags = np.arange(-max_lag, max_lag + 1)
-    results = [cost(k * frame_s) for k in lags]
-    best = int(lags[int(np.argmin([r[0] for r in results]))])
-    latency = best * frame_s
-    if subframe:
-        from scipy.optimize import minimize_scalar
-
-        res = minimize_scalar(lambda s: cost(s)[0], bounds=(latency - frame_s,
-                              latency + frame_s), method="bounded", options={"xatol": 1e-6})
-        latency = float(res.x)
-    return LatencyResult(latency_s=latency, lag_frames=best, frame_s=frame_s,
-                         correlation=results[best + max_lag][1])
-
-
 # --- corrections, jitter, contacts ----------------------------------------------------------
 
 
 @dataclass(frozen=True)
-class StepResult:
+class CorrectionSteps:
     """Per-frame steps of the displayed pose caused by changing the XR origin."""
 
     max_translation_m: float
@@ -406,29 +181,33 @@ class StepResult:
 
 
 def correction_steps(
-    world_T_origin: Trajectory,
-    origin_T_eye: Trajectory,
+    world_T_track: Trajectory,
+    track_T_eye: Trajectory,
     threshold_translation_m: float = 0.01,
     threshold_rotation_deg: float = 1.0,
-) -> StepResult:
-    """How far each change of the applied origin moves the displayed eye, frame to frame.
+) -> CorrectionSteps:
+    """How far each change of the applied XR origin moves the displayed eye, frame to frame.
 
-    At frame k the eye is displayed at ``O_k @ C_k``; had the origin not changed it would be
-    at ``O_{k-1} @ C_k``. The step is the distance [m] and angle [deg] between the two. A
-    *jump* is a step above either perceptibility threshold (defaults: 1 cm, 1 degree per
-    frame; a blink hides 4-9 cm and 2-5 degrees, Langbehn et al. 2018).
+    At frame k the eye is displayed at ``O_k @ C_k`` (``O = world_T_track``,
+    ``C = track_T_eye``); had the origin not changed it would be at ``O_{k-1} @ C_k``. The step
+    is the distance [m] and angle [deg] between the two. A *jump* is a step above either
+    perceptibility threshold (defaults: 1 cm, 1 degree per frame; a blink hides 4-9 cm and
+    2-5 degrees, Langbehn et al. 2018).
     """
-    if not np.array_equal(world_T_origin.stamps, origin_T_eye.stamps):
+    if world_T_track.child != track_T_eye.parent:
+        raise TrajectoryError(f"correction_steps needs world_T_track and track_T_eye, got "
+                              f"{world_T_track.name} and {track_T_eye.name}")
+    if not np.array_equal(world_T_track.stamps, track_T_eye.stamps):
         raise TrajectoryError("correction_steps needs the origin and eye at the same stamps")
-    if len(world_T_origin) < 2:
-        return StepResult(0.0, 0.0, 0, np.zeros(0), np.zeros(0))
-    o, c = world_T_origin.poses, origin_T_eye.poses
+    if len(world_T_track) < 2:
+        return CorrectionSteps(0.0, 0.0, 0, np.zeros(0), np.zeros(0))
+    o, c = world_T_track.poses, track_T_eye.poses
     eye_now = o[1:] @ c[1:]
     eye_kept = o[:-1] @ c[1:]
     trans = np.linalg.norm(eye_now[:, :3, 3] - eye_kept[:, :3, 3], axis=1)
     rot = np.degrees(geo.rotation_angle(o[1:, :3, :3] @ np.swapaxes(o[:-1, :3, :3], 1, 2)))
     jumps = int(np.sum((trans > threshold_translation_m) | (rot > threshold_rotation_deg)))
-    return StepResult(float(trans.max()), float(rot.max()), jumps, trans, rot)
+    return CorrectionSteps(float(trans.max()), float(rot.max()), jumps, trans, rot)
 
 
 def jitter(traj: Trajectory, cutoff_hz: float = 10.0, order: int = 4) -> float:
@@ -450,6 +229,11 @@ def jitter(traj: Trajectory, cutoff_hz: float = 10.0, order: int = 4) -> float:
         raise TrajectoryError(f"jitter needs more than {3 * (2 * len(sos) + 1)} samples")
     high = sosfiltfilt(sos, traj.positions, axis=0)
     return float(np.sqrt(np.mean(np.sum(high**2, axis=1))))
+
+
+def rms(values: np.ndarray) -> float:
+    """Root mean square of ``values`` (NaN if there are none)."""
+    return float(np.sqrt(np.mean(np.square(values)))) if len(values) else float("nan")
 
 
 def relative_vector_error(

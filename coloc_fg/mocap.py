@@ -1,7 +1,8 @@
-"""The mocap stream as a client receives it: samples with capture and arrival stamps.
+"""Motion capture as a reference: one rigid body's samples as a client receives them.
 
-Both the simulator and the readers of recorded data produce a :class:`MocapStream`; the
-session and the strategies consume it.
+Both the simulator (:mod:`coloc_fg.sim.mocap`) and the readers of recorded or live data
+(:mod:`coloc_fg.io.qtm_rt`, recordings in experiments) produce a :class:`MocapStream`, the first
+kind of :class:`~coloc_fg.reference.ReferenceStream`.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import geometry as geo
+from .reference import ReferenceStream
 from .trajectory import Trajectory
 
 FloatArray = geo.FloatArray
@@ -27,38 +29,32 @@ def is_placeholder(poses: FloatArray, atol: float = 1e-6) -> np.ndarray:
 
 
 @dataclass(frozen=True)
-class MocapStream:
+class MocapStream(ReferenceStream):
     """Samples of one rigid body as received by a client.
 
-    ``poses`` are ``world_T_body``; NaN where the body was not seen (``valid`` False).
+    ``world_T_body`` is NaN where the body was not seen (``valid`` False).
     """
 
     body: str
     capture_stamps: FloatArray  #: on the mocap clock [s]
     arrival_stamps: FloatArray  #: on the headset clock [s], non-decreasing
-    poses: FloatArray
+    world_T_body: FloatArray
     valid: np.ndarray  #: the body was seen
     placeholder: np.ndarray  #: the server's placeholder value, not a measurement
     outlier: np.ndarray  #: truth: a marker swap (for tests and diagnostics)
 
-    def __len__(self) -> int:
-        return len(self.capture_stamps)
+    kind = "mocap"
 
     @property
     def measured(self) -> np.ndarray:
         """Samples that carry a measurement: valid and not the placeholder."""
         return self.valid & ~self.placeholder
 
-    def trajectory(self, stamp: str = "capture") -> Trajectory:
-        """The measured samples as ``world_T_body``, stamped by ``capture`` or ``arrival``."""
-        m = self.measured
-        stamps = self.capture_stamps if stamp == "capture" else self.arrival_stamps
-        if stamp not in ("capture", "arrival"):
-            raise ValueError(f"stamp must be 'capture' or 'arrival', got {stamp!r}")
-        return Trajectory(stamps[m], self.poses[m], "world", self.body)
-
-    def arrived_by(self, t: float) -> int:
-        """How many samples have arrived by headset time ``t`` [s] (a prefix)."""
-        return int(np.searchsorted(self.arrival_stamps, t, side="right"))
-
-
+    @classmethod
+    def of_trajectory(cls, world_T_body: Trajectory, arrival_stamps: FloatArray
+                      ) -> MocapStream:
+        """A stream of every sample of a recorded ``world_T_body`` trajectory, arriving at
+        ``arrival_stamps`` (headset clock)."""
+        n = len(world_T_body)
+        return cls(world_T_body.child, world_T_body.stamps, np.asarray(arrival_stamps),
+                   world_T_body.poses, np.ones(n, bool), np.zeros(n, bool), np.zeros(n, bool))

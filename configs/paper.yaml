@@ -19,8 +19,8 @@ strategies:
   - name: smoothed                    # bounded corrections toward the factor graph's estimate
     params: {backend: gtsam_fixed_lag}
   - name: smoothed
-    label: smoothed_ekf               # the same with the Kalman-filter baseline
-    params: {backend: filterpy_ekf}
+    label: smoothed_kf                # the same with the Kalman-filter baseline
+    params: {backend: filterpy_kf}
 
 walk:
   speed_mps: 0.6          # careful walking along a guided circuit in VR

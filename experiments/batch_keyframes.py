@@ -3,8 +3,9 @@
     python experiments/batch_keyframes.py [--seeds 0 1 2 3 4 5] [--keyframes 0.05 0.1 0.3]
 
 Simulates 60 s calibration recordings (default noise, relocalisations at 0.05 per minute as in
-configs/paper.yaml; one per seed) and calibrates each with ``gtsam_batch`` at every keyframe
-length, printing the mean and worst error of ``body_T_eye`` and the mean clock-offset error.
+configs/paper.yaml; one per seed) and calibrates each with the ``graph`` calibration at every
+keyframe length, printing the mean and worst error of ``body_T_eye`` and the mean clock-offset
+error.
 These six recordings (seeds 0-5) are the ones the default keyframe length was chosen on; the
 27 recordings of configs/paper.yaml are held out.
 """
@@ -15,8 +16,8 @@ import argparse
 
 import numpy as np
 
-from coloc_fg.backends.gtsam_batch import BatchParams, calibrate_graph
 from coloc_fg.calibration import offset_error
+from coloc_fg.calibration.graph import BatchParams, calibrate_graph
 from coloc_fg.sim import HeadsetModel, SimConfig, simulate
 
 

@@ -37,7 +37,7 @@ def main() -> None:
         f"seeds={args.seeds}", "calibration.compare=[]", "figures=false",
         f"scenarios=[{{name: {args.scenario}, repetitions: {reps}, runs: 1}}]",
         f"strategies=[{', '.join(strategies)}]"])
-    rows = run_experiment(cfg)
+    rows = run_experiment(cfg).rows
     print(f"{'strategy':<20} {'ate_rmse [cm]':>14} {'paper [cm]':>11} {'jumps':>6} "
           f"{'max step [cm]':>14}")
     for s in cfg.strategies:

@@ -12,7 +12,7 @@ def test_paper_config_loads_and_equals_the_defaults_but_for_seeds():
     assert [s.name for s in cfg.scenarios] == ["line", "patrol", "circle", "multi_user"]
     assert cfg.scenarios[3].runs == 3 and cfg.scenarios[3].users == 2
     assert [s.column for s in cfg.strategies] == ["one_time", "continuous", "threshold",
-                                                  "smoothed", "smoothed_ekf"]
+                                                  "smoothed", "smoothed_kf"]
     assert cfg.strategies[2].params == {"threshold_m": 0.1, "compare_raw_body": False,
                                         "check_stale": False, "level": True}
     # the built-in defaults are the paper's protocol with one seed, and compare the quick
@@ -20,7 +20,8 @@ def test_paper_config_loads_and_equals_the_defaults_but_for_seeds():
     quick = load_config(ROOT / "configs" / "paper.yaml", ["seeds=[0]"])
     assert quick.calibration.compare[-1] == "graph"
     assert dump_config(load_config(ROOT / "configs" / "paper.yaml", [
-        "seeds=[0]", f"calibration.compare={quick.calibration.compare[:-1]}"])) \
+        "seeds=[0]", f"calibration.compare={[str(m) for m in quick.calibration.compare[:-1]]}"
+    ])) \
         == dump_config(ExperimentConfig())
 
 
@@ -44,8 +45,16 @@ def test_resolved_config_round_trips(tmp_path):
     ("figures: yes please\n", "figures: expected true or false"),
     ("strategies:\n  - {name: threshold, params: {threshold_m: 0}}\n",
      "strategies[0].params: threshold_m must be > 0"),
-    ("calibration: {method: magic}\n", "unknown calibration method 'magic'"),
-    ("calibration: {compare: [truth]}\n", "compare: unknown calibration method 'truth'"),
+    ("calibration: {method: magic}\n",
+     "calibration.method: expected one of 'paper', 'shah', 'li', 'tsai', 'park', 'horaud', "
+     "'andreff', 'daniilidis', 'graph', 'truth', got 'magic'"),
+    ("calibration: {compare: [truth]}\n", "calibration.compare[0]: expected one of 'paper'"),
+    ("strategies:\n  - {name: smoothed, params: {backend: kalman}}\n",
+     "strategies[0].params.backend: unknown estimator backend 'kalman'; known: filterpy_kf"),
+    ("strategies:\n  - {name: smoothed, params: {backend_params: {lag_s: -1}}}\n",
+     "strategies[0].params.backend_params: need 0 < keyframe_s <= lag_s"),
+    ("strategies:\n  - {name: smoothed, params: {backend_params: {robust: l2}}}\n",
+     "strategies[0].params.backend_params.robust: expected one of 'huber', 'cauchy', got 'l2'"),
     ("[1, 2]\n", "expected a mapping of settings at the top level"),
     ("seeds: [0\n", "not valid YAML"),
     ("experiment: ../x\n", "experiment: expected a plain name"),

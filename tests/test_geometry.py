@@ -122,3 +122,16 @@ def test_euler_zyx_equals_scipy(rng):
     angles = rng.uniform(-3, 3, (50, 3))
     np.testing.assert_allclose(geo.euler_zyx(angles[:, 0], angles[:, 1], angles[:, 2]),
                                Rotation.from_euler("ZYX", angles).as_matrix(), atol=1e-12)
+
+
+def test_scalar_yaw_helpers_agree_with_the_stacked_ones():
+    rng = np.random.default_rng(4)
+    poses = geo.exp(rng.normal(0, 1.0, (20, 6)))
+    np.testing.assert_allclose([geo.heading(p) for p in poses], geo.yaw_of(poses))
+    angles = rng.uniform(-20, 20, 50)
+    wrapped = geo.wrap_angle(angles)
+    assert np.all((wrapped >= -np.pi) & (wrapped < np.pi))
+    np.testing.assert_allclose(np.exp(1j * wrapped), np.exp(1j * angles))
+    assert isinstance(geo.wrap_angle(7.0), float)
+    v = rng.normal(0, 1, 3)
+    np.testing.assert_allclose(geo.rotate_z(0.4, v), geo.rot_z(0.4) @ v)

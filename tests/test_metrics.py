@@ -1,4 +1,4 @@
-"""Metrics: evo agreement on real data, recovery of known alignments, latency, steps."""
+"""Metrics: evo agreement on real data, recovery of known alignments, steps, jitter."""
 
 import copy
 
@@ -6,14 +6,15 @@ import numpy as np
 import pytest
 
 from coloc_fg import geometry as geo
-from coloc_fg.errors import AssociationError
+from coloc_fg.errors import AssociationError, TrajectoryError
 from coloc_fg.io import read_trajectory
 from coloc_fg.metrics import (
     ate,
+    ate_paired,
     correction_steps,
-    estimate_latency,
     jitter,
     relative_vector_error,
+    rms,
     rpe_by_distance,
 )
 from coloc_fg.trajectory import Trajectory
@@ -130,45 +131,25 @@ def test_rpe_zero_for_a_rigidly_moved_copy_and_known_for_scale():
     assert 0.08 <= res.trans_median_m <= 0.101
 
 
-def test_latency_integer_and_subframe_on_a_known_shift():
-    truth = random_trajectory(5, n=6000)
-    res = estimate_latency(truth, truth.shifted(0.07))
-    assert res.lag_frames == 7
-    assert res.latency_s == pytest.approx(0.07, abs=1e-4)
-    res = estimate_latency(truth, truth.shifted(0.0734))
-    assert res.lag_frames == 7
-    assert res.latency_s == pytest.approx(0.0734, abs=2e-4)
-    res = estimate_latency(truth, truth.shifted(-0.02), subframe=False)
-    assert res.lag_frames == -2 and res.latency_s == pytest.approx(-0.02)
-    res = estimate_latency(truth, truth.shifted(0.05), signal="speed")
-    assert res.latency_s == pytest.approx(0.05, abs=5e-4)
-
-
-def test_latency_works_across_frames_and_rigid_offsets():
-    truth = random_trajectory(6, n=6000)
-    other = truth.compose(geo.exp(np.array([0.1, -0.2, 0.05, 0.05, 0.0, -0.1])))
-    other = other.premultiply(geo.pose_from_xyz_yaw([3, -1, 0], 2.0), "elsewhere")
-    assert estimate_latency(truth, other.shifted(0.03)).latency_s == pytest.approx(0.03,
-                                                                                    abs=2e-4)
-
-
 def test_correction_steps_find_a_known_jump():
     n = 100
     t = np.arange(n) / 100.0
     eye = Trajectory(t, geo.make_pose(np.tile(np.eye(3), (n, 1, 1)),
-                                      np.column_stack([t, 0 * t, 0 * t + 1.6])), "origin", "eye")
+                                      np.column_stack([t, 0 * t, 0 * t + 1.6])), "track", "eye")
     origin = np.tile(np.eye(4), (n, 1, 1))
     origin[50:, 0, 3] = 0.05  # a 5 cm jump at frame 50
     origin[70:] = geo.pose_from_xyz_yaw([0.05, 0, 0], np.radians(2.0))  # then a 2 deg turn
-    res = correction_steps(Trajectory(t, origin, "world", "origin"), eye)
+    res = correction_steps(Trajectory(t, origin, "world", "track"), eye)
     assert res.jumps == 2
     assert res.translation_m[49] == pytest.approx(0.05)
     assert res.rotation_deg[69] == pytest.approx(2.0)
     assert res.max_rotation_deg == pytest.approx(2.0)
     smooth = np.tile(np.eye(4), (n, 1, 1))
     smooth[:, 0, 3] = np.linspace(0, 0.05, n)  # the same 5 cm, spread out
-    res = correction_steps(Trajectory(t, smooth, "world", "origin"), eye)
+    res = correction_steps(Trajectory(t, smooth, "world", "track"), eye)
     assert res.jumps == 0 and res.max_translation_m == pytest.approx(0.05 / 99)
+    with pytest.raises(TrajectoryError, match="needs world_T_track and track_T_eye"):
+        correction_steps(Trajectory(t, smooth, "world", "origin"), eye)
 
 
 def test_jitter_measures_high_frequency_noise_only():
@@ -182,22 +163,22 @@ def test_jitter_measures_high_frequency_noise_only():
     assert jitter(noisy) == pytest.approx(expected, rel=0.1)
 
 
+def test_ate_paired_takes_pairs_as_given():
+    truth = random_trajectory(12, n=200)
+    est = truth.replace(poses=geo.make_pose(truth.rotations, truth.positions + [0.0, 0.003, 0.0]))
+    res = ate_paired(truth, est)
+    assert res.rmse_m == pytest.approx(0.003) and res.matched == 200
+    # no association: a copy shifted in time is compared sample by sample, not re-matched
+    shifted = est.shifted(1e-3)
+    assert ate_paired(truth, shifted).rmse_m == pytest.approx(0.003)
+    with pytest.raises(TrajectoryError, match="same, non-zero length"):
+        ate_paired(truth, est[:10])
+    assert np.isnan(rms(np.zeros(0))) and rms(np.array([3.0, 4.0])) == pytest.approx(12.5**0.5)
+
+
 def test_relative_vector_error():
     a, b = np.zeros((2, 3)), np.array([[1.0, 0, 0], [0, 1, 0]])
     seen_b = b + [[0.0, 0.03, 0.0], [0.04, 0.0, 0.0]]
     np.testing.assert_allclose(relative_vector_error(a, b, a, seen_b), [0.03, 0.04])
 
 
-def test_latency_from_velocities_of_the_same_point():
-    truth = random_trajectory(10, n=6000)
-    offset = truth.premultiply(geo.pose_from_xyz_yaw([0.3, -0.2, 0.05], 0.01), "world")
-    res = estimate_latency(truth, offset.shifted(0.062), signal="velocity")
-    assert res.lag_frames == 6 and res.latency_s == pytest.approx(0.062, abs=2e-4)
-
-
-def test_latency_grid_never_steps_past_the_common_span():
-    """Spans whose length is not a multiple of the frame (regression: 1.08..319.36 s)."""
-    t = np.round(np.arange(108, 31937) * 0.01, 2)
-    truth = random_trajectory(11, n=len(t)).replace(stamps=t)
-    res = estimate_latency(truth, truth.shifted(0.05), signal="velocity")
-    assert res.latency_s == pytest.approx(0.05, abs=5e-4)

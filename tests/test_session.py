@@ -1,5 +1,7 @@
 """The session's states and transitions."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
@@ -25,11 +27,11 @@ def test_start_waits_for_live_mocap_then_calibrates_and_tracks():
     user = _user(stream_start_s=2.0)
     res = _run(user)
     seq = [(e.source, e.target) for e in res.events]
-    assert seq[:2] == [("START", "CALIBRATE"), ("CALIBRATE", "TRACK")]
+    assert seq[:2] == [(State.START, State.CALIBRATE), (State.CALIBRATE, State.TRACK)]
     first_real = user.mocap.arrival_stamps[user.mocap.measured][0]
     assert res.events[0].t == pytest.approx(first_real, abs=0.011)
     assert res.events[0].t > 2.0  # placeholders do not count
-    assert np.all(res.states[res.origin_T_camera.stamps < 2.0] == State.START)
+    assert np.all(res.states[res.track_T_eye.stamps < 2.0] == State.START)
 
 
 def test_headset_loss_longer_than_the_timeout_goes_to_error_and_back():
@@ -39,12 +41,12 @@ def test_headset_loss_longer_than_the_timeout_goes_to_error_and_back():
     tracked[(t >= 20.0) & (t < 21.0)] = False  # 1 s loss
     tracked[(t >= 30.0) & (t < 30.3)] = False  # 0.3 s: below the timeout
     res = _run(user, tracked=tracked, loss_timeout_s=0.5)
-    err = [e for e in res.events if e.target == "ERROR"]
+    err = [e for e in res.events if e.target == State.ERROR]
     assert len(err) == 1
     assert err[0].t == pytest.approx(20.51, abs=0.011)
     assert "headset untracked" in err[0].reason
-    back = [e for e in res.events if e.source == "ERROR"]
-    assert back[0].target == "TRACK" and back[0].t == pytest.approx(21.0, abs=0.011)
+    back = [e for e in res.events if e.source == State.ERROR]
+    assert back[0].target == State.TRACK and back[0].t == pytest.approx(21.0, abs=0.011)
 
 
 def test_mocap_loss_goes_to_error_and_recovery_realigns():
@@ -52,26 +54,24 @@ def test_mocap_loss_goes_to_error_and_recovery_realigns():
     m = user.mocap
     valid = m.valid.copy()
     valid[(m.capture_stamps >= 15.0) & (m.capture_stamps < 16.5)] = False
-    poses = m.poses.copy()
+    poses = m.world_T_body.copy()
     poses[~valid] = np.nan
-    from dataclasses import replace
-
-    stream = replace(m, valid=valid, poses=poses)
+    stream = replace(m, valid=valid, world_T_body=poses)
     res = _run(user, mocap=stream, loss_timeout_s=0.5)
-    err = [e for e in res.events if e.target == "ERROR"]
-    assert len(err) == 1 and "no mocap" in err[0].reason
+    err = [e for e in res.events if e.target == State.ERROR]
+    assert len(err) == 1 and "no reference measurement" in err[0].reason
     assert 15.5 < err[0].t < 15.7
-    back = next(e for e in res.events if e.source == "ERROR")
+    back = next(e for e in res.events if e.source == State.ERROR)
     assert 16.5 < back.t < 16.7
     # tracking resumed with a new alignment (one_time aligns on entering TRACK)
-    o = res.world_T_origin.poses
+    o = res.world_T_track.poses
     assert not np.allclose(o[back.frame], o[back.frame - 1])
 
 
 def test_in_session_calibration():
     user = simulate("calibration", SimConfig(duration_s=70.0), seed=4).users[0]
     res = _run(user, body_T_eye=None, calibrate_s=40.0)
-    track = next(e for e in res.events if e.target == "TRACK")
+    track = next(e for e in res.events if e.target == State.TRACK)
     assert "calibrated in session" in track.reason
     assert track.t == pytest.approx(res.events[0].t + 40.0, abs=0.011)
     cal = res.calibration
@@ -83,10 +83,10 @@ def test_every_transition_is_recorded_with_time():
     user = simulate("line", SimConfig(repetitions=2), seed=1).users[0]
     res = run_session(user.headset.track_T_eye, user.headset.tracked, user.mocap,
                       make_strategy("threshold", {"threshold_m": 0.03}), user.truth.body_T_eye)
-    names = {s.name for s in State}
     for e in res.events:
-        assert e.source in names and e.target in names and e.source != e.target
-        assert res.origin_T_camera.stamps[e.frame] == e.t
+        assert isinstance(e.source, State) and isinstance(e.target, State)
+        assert e.source != e.target
+        assert res.track_T_eye.stamps[e.frame] == e.t
     # the recorded states follow the events
     for a, b in zip(res.events, res.events[1:], strict=False):
         assert a.target == b.source

@@ -4,12 +4,12 @@ Keyframes every ``keyframe_s`` hold the alignment ``world_T_track`` (a Pose3 kep
 measurements' roll and pitch are zero with tiny sigmas). Consecutive keyframes are linked by
 ``BetweenFactorPose3`` (identity) whose noise is the drift model over the time and distance
 between them, a full covariance that couples yaw with translation as a map turning about the
-user's eye does (:meth:`~coloc_fg.backends.DriftModel.covariance_tangent`); each mocap sample
-is a ``PriorFactorPose3`` on its keyframe with a robust loss
-(Huber or Cauchy, ``robust``). ``gtsam.IncrementalFixedLagSmoother`` keeps ``lag_s`` of
-history, so the cost of an update stays flat however long the session runs. A relocalisation
-(``jump_after`` measurements in a row beyond ``gate_sigma``) breaks the chain: the next
-keyframe starts a new segment without a between factor.
+user's eye does (:meth:`coloc_fg.drift.DriftModel.covariance_tangent`); each measurement is
+a ``PriorFactorPose3`` on its keyframe with a robust loss (Huber or Cauchy, ``robust``).
+``gtsam.IncrementalFixedLagSmoother`` keeps ``lag_s`` of history, so the cost of an update
+stays flat however long the session runs. A relocalisation (``jump_after`` measurements in a
+row beyond ``gate_sigma``) breaks the chain: the next keyframe starts a new segment without a
+between factor.
 """
 
 from __future__ import annotations
@@ -18,22 +18,22 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from . import Backend, Measurement, wrap
+from .. import geometry as geo
+from ..factors import RobustLoss, robust_noise
+from .level import LevelFilter, Measurement
 
 
-class GtsamFixedLag(Backend):
+class GtsamFixedLag(LevelFilter):
     name = "gtsam_fixed_lag"
 
     @dataclass(frozen=True)
-    class Params(Backend.Params):
+    class Params(LevelFilter.Params):
         keyframe_s: float = 0.1  #: one state per this much time
         lag_s: float = 2.0  #: history the smoother keeps
-        robust: str = "huber"  #: huber or cauchy
+        robust: RobustLoss = RobustLoss.HUBER
         level_sigma_deg: float = 0.01  #: how tightly roll and pitch are held at zero
 
         def __post_init__(self) -> None:
-            if self.robust not in ("huber", "cauchy"):
-                raise ValueError(f"robust must be 'huber' or 'cauchy', got {self.robust!r}")
             if not 0 < self.keyframe_s <= self.lag_s:
                 raise ValueError("need 0 < keyframe_s <= lag_s")
 
@@ -45,11 +45,8 @@ class GtsamFixedLag(Backend):
         p = self.params
         self.smoother = gtsam.IncrementalFixedLagSmoother(p.lag_s, gtsam.ISAM2Params())
         lvl = np.radians(p.level_sigma_deg)
-        base = gtsam.noiseModel.Diagonal.Sigmas(np.array(
+        self.meas_noise = robust_noise(p.robust, np.array(
             [lvl, lvl, np.radians(p.meas_yaw_deg), p.meas_pos_m, p.meas_pos_m, p.meas_pos_m]))
-        est = (gtsam.noiseModel.mEstimator.Huber.Create(1.345) if p.robust == "huber"
-               else gtsam.noiseModel.mEstimator.Cauchy.Create(1.0))
-        self.meas_noise = gtsam.noiseModel.Robust.Create(est, base)
         self.key = -1
         self.key_t = 0.0
         self.walked = 0.0
@@ -105,7 +102,7 @@ class GtsamFixedLag(Backend):
             sp = np.sqrt(self.sigma_pos**2 + np.diag(q)[:3] + self.params.meas_pos_m**2)
             sy = np.sqrt(self.sigma_yaw**2 + q[3, 3] + np.radians(self.params.meas_yaw_deg) ** 2)
             far = np.any(np.abs(m.xyz - xyz) > self.params.gate_sigma * sp) or \
-                abs(wrap(m.yaw - yaw)) > self.params.gate_sigma * sy
+                abs(geo.wrap_angle(m.yaw - yaw)) > self.params.gate_sigma * sy
             if far:
                 self.suspects += 1
                 self.rejected += 1
@@ -130,4 +127,4 @@ class GtsamFixedLag(Backend):
     def estimate(self):
         if self.current is None:
             return None
-        return self.pose(*self.current)
+        return geo.pose_from_xyz_yaw(*self.current)

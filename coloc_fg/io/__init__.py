@@ -8,13 +8,21 @@ handedness and axes happens inside each reader. Readers raise
 Third-party formats register under the entry-point group ``coloc_fg.readers`` (and
 ``coloc_fg.writers``) as functions ``read(path, **options) -> Trajectory`` and
 ``write(path, trajectory, **options)``.
+
+Recorded references are read by *reference kinds* (:data:`references`, entry-point group
+``coloc_fg.references``): functions ``read(path, **options) ->``
+:class:`~coloc_fg.reference.ReferenceStream`, stamps as recorded on the reference's clock.
+``mocap`` is built in (:func:`coloc_fg.io.references.read_mocap`).
 """
 
 from __future__ import annotations
 
+import inspect
 from pathlib import Path
 from typing import Any, Protocol
 
+from ..errors import FormatError
+from ..reference import ReferenceStream
 from ..registry import Registry
 from ..trajectory import Trajectory
 
@@ -25,6 +33,10 @@ class Reader(Protocol):
 
 class Writer(Protocol):
     def __call__(self, path: str | Path, trajectory: Trajectory, **options: Any) -> None: ...
+
+
+class ReferenceReader(Protocol):
+    def __call__(self, path: str | Path, **options: Any) -> ReferenceStream: ...
 
 
 readers: Registry[Reader] = Registry("trajectory format", "coloc_fg.readers")
@@ -42,6 +54,8 @@ for _name, _path in {
 }.items():
     readers.add_path(_name, _path)
 writers.add_path("tum", "coloc_fg.io.tum:write_tum")
+references: Registry[ReferenceReader] = Registry("reference kind", "coloc_fg.references")
+references.add_path("mocap", "coloc_fg.io.references:read_mocap")
 writers.add_path("biglog", "coloc_fg.io.biglog:write_biglog_trajectory")
 
 
@@ -51,10 +65,6 @@ def read_trajectory(path: str | Path, fmt: str, **options: Any) -> Trajectory:
     ``fmt`` may carry a selector after a colon: the stream, body or topic to read, as in
     ``biglog:mocap``, ``qtm-tsv:Head``, ``rosbag:/my_ur5e/endeffpos``, ``rosbag:/tf#tool0``.
     """
-    import inspect
-
-    from ..errors import FormatError
-
     name, sep, selector = fmt.partition(":")
     reader = readers.get(name)
     if sep:

@@ -3,8 +3,8 @@
 from ..mocap import PLACEHOLDER_POSE, MocapStream
 from .headset import HeadsetModel, HeadsetRecording
 from .mocap import MocapModel
-from .motion import WalkParams
 from .scenario import SCENARIOS, Scenario, SimConfig, SimUser, UserTruth, simulate
+from .walk import WalkParams
 
 __all__ = [
     "HeadsetModel", "HeadsetRecording", "MocapModel", "MocapStream", "PLACEHOLDER_POSE",

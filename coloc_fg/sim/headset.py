@@ -4,7 +4,8 @@ The headset reports ``track_T_eye(t)`` (Unity's ``origin_T_camera``) in a privat
 aligned tracking frame whose origin and yaw relative to the room are unknown. The model, per
 frame k with time step dt and distance walked ds:
 
-- **yaw drift** psi: a random walk, ``d psi ~ N(0, yaw_rw_t^2 dt + yaw_rw_d^2 ds)``; the
+- **yaw drift** psi: a random walk, ``d psi ~ N(0, yaw_rw_t^2 dt + yaw_rw_d^2 ds)``
+  (:class:`coloc_fg.drift.DriftModel`, whose variances the estimators use too); the
   reported motion increments are rotated by -psi, so a yaw error turns into a position error
   that grows with the distance walked, as with real SLAM;
 - **position drift** b: a 3-D random walk, ``db ~ N(0, pos_rw_t^2 dt + pos_rw_d^2 ds)`` per
@@ -33,6 +34,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .. import geometry as geo
+from ..drift import DriftModel
 from ..errors import ConfigError
 from ..trajectory import Trajectory
 
@@ -67,6 +69,13 @@ class HeadsetModel:
         if self.loss_s[0] > self.loss_s[1]:
             raise ConfigError(f"HeadsetModel.loss_s must be (min, max), got {self.loss_s}")
 
+    @property
+    def drift(self) -> DriftModel:
+        """The random walks of the drift (:class:`coloc_fg.drift.DriftModel`)."""
+        return DriftModel(self.pos_rw_per_sqrt_s, self.pos_rw_per_sqrt_m,
+                          self.yaw_rw_per_sqrt_s_deg, self.yaw_rw_per_sqrt_m_deg,
+                          self.vertical_factor)
+
 
 @dataclass(frozen=True)
 class HeadsetRecording:
@@ -100,6 +109,36 @@ def _rot_pos(poses: FloatArray) -> tuple[FloatArray, FloatArray]:
     return poses[:, :3, :3], poses[:, :3, 3]
 
 
+def _relocalisations(stamps: FloatArray, model: HeadsetModel, rng: np.random.Generator,
+                     d_psi: FloatArray, db: FloatArray
+                     ) -> tuple[np.ndarray, list[float], list[tuple[float, float]]]:
+    """Poisson tracking losses, each followed by a jump at recovery (added to the drift
+    increments ``d_psi`` and ``db`` in place). Returns the tracked flags, the recovery
+    instants and the loss intervals."""
+    n = len(stamps)
+    duration = stamps[-1] - stamps[0]
+    n_events = rng.poisson(model.reloc_per_min / 60.0 * duration)
+    starts = np.sort(rng.uniform(stamps[0] + 5.0, max(stamps[-1] - 2.0, stamps[0] + 5.0),
+                                 n_events)) if duration > 7.0 else np.zeros(0)
+    lengths = rng.uniform(*model.loss_s, len(starts))
+    tracked = np.ones(n, dtype=bool)
+    recoveries: list[float] = []
+    intervals: list[tuple[float, float]] = []
+    for t_start, length in zip(starts, lengths, strict=True):
+        lost = (stamps >= t_start) & (stamps < t_start + length)
+        if not np.any(lost) or (recoveries and t_start < recoveries[-1]):
+            continue
+        tracked &= ~lost
+        k = int(np.flatnonzero(lost)[-1]) + 1
+        if k >= n:
+            continue
+        d_psi[k] += rng.normal(0, np.radians(model.jump_yaw_deg))
+        db[k, :2] += rng.normal(0, model.jump_pos_m, 2)
+        recoveries.append(float(stamps[k]))
+        intervals.append((float(t_start), float(stamps[k])))
+    return tracked, recoveries, intervals
+
+
 def simulate_headset(
     stamps: FloatArray,
     world_T_eye: FloatArray,
@@ -119,33 +158,12 @@ def simulate_headset(
     dp = np.diff(ideal[:, :3, 3], axis=0, prepend=ideal[:1, :3, 3])
     ds = np.linalg.norm(dp, axis=1)
 
-    yaw_sd = np.sqrt(np.radians(model.yaw_rw_per_sqrt_s_deg) ** 2 * dt
-                     + np.radians(model.yaw_rw_per_sqrt_m_deg) ** 2 * ds)
-    d_psi = rng.normal(0, 1, n) * yaw_sd
-    pos_sd = np.sqrt(model.pos_rw_per_sqrt_s**2 * dt + model.pos_rw_per_sqrt_m**2 * ds)
-    db = rng.normal(0, 1, (n, 3)) * pos_sd[:, None] * [1.0, 1.0, model.vertical_factor]
+    drift = model.drift
+    d_psi = rng.normal(0, 1, n) * np.sqrt(drift.yaw_variance(dt, ds))
+    pos_sd = np.sqrt(drift.position_variance(dt, ds))
+    db = rng.normal(0, 1, (n, 3)) * pos_sd[:, None] * [1.0, 1.0, drift.vertical_factor]
 
-    # relocalisations: Poisson events, loss, then a jump at recovery
-    duration = stamps[-1] - stamps[0]
-    n_events = rng.poisson(model.reloc_per_min / 60.0 * duration)
-    starts = np.sort(rng.uniform(stamps[0] + 5.0, max(stamps[-1] - 2.0, stamps[0] + 5.0),
-                                 n_events)) if duration > 7.0 else np.zeros(0)
-    lengths = rng.uniform(*model.loss_s, len(starts))
-    tracked = np.ones(n, dtype=bool)
-    recoveries = []
-    intervals = []
-    for t_start, length in zip(starts, lengths, strict=True):
-        lost = (stamps >= t_start) & (stamps < t_start + length)
-        if not np.any(lost) or (recoveries and t_start < recoveries[-1]):
-            continue
-        tracked &= ~lost
-        k = int(np.flatnonzero(lost)[-1]) + 1
-        if k >= n:
-            continue
-        d_psi[k] += rng.normal(0, np.radians(model.jump_yaw_deg))
-        db[k, :2] += rng.normal(0, model.jump_pos_m, 2)
-        recoveries.append(float(stamps[k]))
-        intervals.append((float(t_start), float(stamps[k])))
+    tracked, recoveries, intervals = _relocalisations(stamps, model, rng, d_psi, db)
     d_psi[0] = 0.0
     db[0] = 0.0
     psi = np.cumsum(d_psi)

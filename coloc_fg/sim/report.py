@@ -14,7 +14,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from .. import geometry as geo
-from ..metrics import ate, estimate_latency
+from ..latency import estimate_latency
+from ..metrics import ate
 from .scenario import SCENARIOS, SimConfig, simulate
 
 
@@ -33,7 +34,7 @@ def simulate_protocol_report(
         for user in sc.users:
             truth = user.truth.world_T_eye
             tracked = user.headset.tracked
-            slam = user.headset.track_T_eye[tracked].replace(parent="world")
+            slam = user.headset.track_T_eye[tracked]
             body_truth = truth.interpolate(user.mocap.trajectory().stamps
                                            - cfg.mocap.clock_offset_s)
             body_meas = user.mocap.trajectory().compose(user.truth.body_T_eye, child="eye")

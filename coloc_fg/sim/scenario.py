@@ -20,9 +20,11 @@ from .. import geometry as geo
 from ..errors import ConfigError
 from ..mocap import MocapStream
 from ..trajectory import Trajectory
-from . import motion as mo
+from . import paths as pa
 from .headset import HeadsetModel, HeadsetRecording, simulate_headset
 from .mocap import MocapModel, simulate_mocap
+from .motion import head_and_hands
+from .walk import CALIBRATION_LOOK, WalkParams
 
 SCENARIOS = ("line", "patrol", "circle", "multi_user")
 #: A calibration recording: slow walking with wide head rotations (not part of the protocol).
@@ -41,7 +43,7 @@ class SimConfig:
     cycles: int = 4  #: fist-bump cycles per multi-user run
     duration_s: float | None = None  #: if set, repeat the motion to exactly this long
     eye_height_m: tuple[float, float] = (1.6, 1.8)  #: uniform range of users' eye heights
-    walk: mo.WalkParams = field(default_factory=mo.WalkParams)
+    walk: WalkParams = field(default_factory=WalkParams)
     headset: HeadsetModel = field(default_factory=HeadsetModel)
     mocap: MocapModel = field(default_factory=MocapModel)
 
@@ -87,12 +89,12 @@ class Scenario:
         return self.users[0].truth.world_T_eye.stamps
 
 
-def _single_user_segments(name: str, cfg: SimConfig) -> list[mo.Segment]:
-    make = mo.SINGLE_USER_PATHS[name]  # line, patrol, circle or calibration
+def _single_user_segments(name: str, cfg: SimConfig) -> list[pa.Segment]:
+    make = pa.SINGLE_USER_PATHS[name]  # line, patrol, circle or calibration
     reps = cfg.repetitions
     if cfg.duration_s is not None:
-        one = mo.path_duration(make(1, cfg.walk))
-        two = mo.path_duration(make(2, cfg.walk))
+        one = pa.path_duration(make(1, cfg.walk))
+        two = pa.path_duration(make(2, cfg.walk))
         reps = max(1, math.ceil((cfg.duration_s - one) / max(two - one, 1e-6)) + 1)
     return make(reps, cfg.walk)
 
@@ -116,14 +118,14 @@ def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 
     if name == "multi_user":
         cycles = cfg.cycles
         if cfg.duration_s is not None:
-            _, bumps = mo.multi_user_paths(cfg.n_users, 1, cfg.walk,
+            _, bumps = pa.multi_user_paths(cfg.n_users, 1, cfg.walk,
                                            np.random.default_rng(0))
             cycles = max(1, math.ceil(cfg.duration_s / (bumps[0] + 8.0)) + 1)
-        paths, bumps = mo.multi_user_paths(cfg.n_users, cycles, cfg.walk, path_rng)
+        paths, bumps = pa.multi_user_paths(cfg.n_users, cycles, cfg.walk, path_rng)
         n_users = cfg.n_users
     else:
         paths, bumps, n_users = [_single_user_segments(name, cfg)], [], 1
-    duration = max(mo.path_duration(p) for p in paths) + 1.0
+    duration = max(pa.path_duration(p) for p in paths) + 1.0
     if cfg.duration_s is not None:
         duration = cfg.duration_s
     stamps = np.arange(int(round(duration * cfg.rate_hz)) + 1) / cfg.rate_hz
@@ -131,19 +133,19 @@ def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 
 
     walk = cfg.walk
     if name == CALIBRATION:
-        walk = mo.WalkParams(**{**walk.__dict__, **mo.CALIBRATION_LOOK})
+        walk = WalkParams(**{**walk.__dict__, **CALIBRATION_LOOK})
 
     def make_user(i: int, user_ss: np.random.SeedSequence) -> SimUser:
         rng = np.random.default_rng(user_ss)
         person = rng if user_seeds is None else np.random.default_rng([user_seeds[i], i])
         height = person.uniform(*cfg.eye_height_m)
-        planar = mo.sample_path(paths[i], stamps)
+        planar = pa.sample_path(paths[i], stamps)
         contact = None
         if name == "multi_user":
             direction = np.array([np.cos(np.pi + 2 * np.pi * i / n_users),
                                   np.sin(np.pi + 2 * np.pi * i / n_users)])
             contact = np.tile(np.r_[0.04 * direction, 1.25], (len(stamps), 1))
-        body = mo.head_and_hands(planar, height, walk, rng, contact)
+        body = head_and_hands(planar, height, walk, rng, contact)
         world_T_eye = Trajectory.adopt(stamps, body.world_T_eye, "world", "eye")
         drawn = cfg.mocap.draw_offset(person)
         offset = drawn if body_T_eye is None else np.asarray(body_T_eye[i], dtype=float)

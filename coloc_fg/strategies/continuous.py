@@ -7,13 +7,13 @@ carrying its noise; between samples the headset's own motion is added.
 
 from __future__ import annotations
 
-from . import Frame, StepResult, Strategy
+from .base import Frame, OriginUpdate, Strategy
 
 
 class Continuous(Strategy):
     name = "continuous"
 
-    def step(self, frame: Frame, world_T_origin) -> StepResult:
+    def step(self, frame: Frame, world_T_track) -> OriginUpdate:
         if len(frame.new_samples) == 0 or frame.latest_world_T_eye is None:
-            return StepResult(world_T_origin)
-        return StepResult(self.align(frame))
+            return OriginUpdate(world_T_track)
+        return OriginUpdate(self.align(frame))

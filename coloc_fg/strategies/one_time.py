@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from . import Frame, StepResult, Strategy
+from .base import Frame, OriginUpdate, Strategy
 
 
 class OneTime(Strategy):
@@ -10,5 +10,5 @@ class OneTime(Strategy):
 
     name = "one_time"
 
-    def step(self, frame: Frame, world_T_origin) -> StepResult:
-        return StepResult(world_T_origin)
+    def step(self, frame: Frame, world_T_track) -> OriginUpdate:
+        return OriginUpdate(world_T_track)

@@ -1,8 +1,9 @@
 """``smoothed``: move the applied origin toward a backend's estimate at a bounded rate.
 
-The backend (``filterpy_ekf`` or ``gtsam_fixed_lag``, or any registered one) fuses every mocap
-sample, paired with the headset's pose at the sample's *capture* time, into an estimate of the
-drifting alignment ``world_T_track``; latency therefore does not bias it. At every frame the
+The backend (``filterpy_kf`` or ``gtsam_fixed_lag``, or any registered one) fuses every
+measurement of the reference, paired with the headset's pose at the measurement's *capture*
+time, into an estimate of the drifting alignment ``world_T_track``; latency therefore does not
+bias it. At every frame the
 applied origin moves toward that estimate by at most ``max_translation_mps`` and
 ``max_rotation_dps`` (per second), so no correction shows as a jump. With ``while_moving``, the
 budget scales with how the user moves or turns, as redirected walking does: up to
@@ -16,6 +17,7 @@ a head moves is a relocalisation, and earns no budget). A correction larger than
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from typing import Any
@@ -23,7 +25,11 @@ from typing import Any
 import numpy as np
 
 from .. import geometry as geo
-from . import Frame, SessionContext, StepResult, Strategy
+from ..backends import make_backend
+from ..backends import registry as backends
+from ..errors import ColocError, ConfigError
+from ..params import build_dataclass, to_plain
+from .base import Frame, OriginUpdate, SessionContext, Strategy
 
 
 class Smoothed(Strategy):
@@ -50,9 +56,20 @@ class Smoothed(Strategy):
                 if getattr(self, key) < 0:
                     raise ValueError(f"{key} must be >= 0, got {getattr(self, key)}")
 
-    def reset(self, context: SessionContext) -> None:
-        from ..backends import make_backend
+    @classmethod
+    def build_params(cls, data: dict[str, Any] | None, path: str = "params") -> Params:
+        """The params, with ``backend`` looked up and ``backend_params`` checked against its
+        ``Params`` (an error names ``path.backend`` or ``path.backend_params.KEY``)."""
+        params = super().build_params(data, path)
+        try:
+            backend = backends.get(params.backend)
+        except ColocError as exc:
+            raise ConfigError(f"{path}.backend: {exc}") from None
+        checked = build_dataclass(backend.Params, params.backend_params,
+                                  f"{path}.backend_params")
+        return dataclasses.replace(params, backend_params=to_plain(checked))
 
+    def reset(self, context: SessionContext) -> None:
         super().reset(context)
         self.backend = make_backend(self.params.backend, self.params.backend_params,
                                     key="params.backend_params")
@@ -62,67 +79,56 @@ class Smoothed(Strategy):
         self.last_origin: np.ndarray | None = None
 
     def _feed(self, frame: Frame) -> None:
-        self.backend.add_frame(frame.t, frame.origin_T_camera)
+        self.backend.add_frame(frame.t, frame.track_T_eye)
         s = frame.new_samples
         for k in range(len(s)):
-            self.backend.add_sample(float(s.capture_stamps[k]), s.world_T_body[k])
+            self.backend.add_observation(float(s.capture_stamps[k]), s.world_T_body[k])
 
     def start(self, frame: Frame) -> np.ndarray:
         """First TRACK: the estimate (or the paper's alignment). Back from ERROR: keep the
         origin shown so far; the bounded correction catches up, with no jump."""
         self._feed(frame)
-        self.prev_cam, self.prev_t = frame.origin_T_camera, frame.t
+        self.prev_cam, self.prev_t = frame.track_T_eye, frame.t
         if self.last_origin is not None:
             return self.last_origin
         est = self.backend.estimate()
         self.last_origin = est if est is not None else self.align(frame)
         return self.last_origin
 
-    def step(self, frame: Frame, world_T_origin) -> StepResult:
+    def step(self, frame: Frame, world_T_track) -> OriginUpdate:
         self._feed(frame)
-        self.last_origin = world_T_origin
+        self.last_origin = world_T_track
         target = self.backend.estimate()
-        cam = frame.origin_T_camera
+        cam = frame.track_T_eye
         prev_cam, prev_t = self.prev_cam, self.prev_t
         self.prev_cam, self.prev_t = cam, frame.t
         if target is None or prev_t is None or frame.t <= prev_t:
-            return StepResult(world_T_origin)
+            return OriginUpdate(world_T_track)
         dt = frame.t - prev_t
         p = self.params
         speed = math.dist(cam[:3, 3], prev_cam[:3, 3]) / dt
-        turn = math.degrees(abs(_wrap(_yaw(cam) - _yaw(prev_cam)))) / dt
+        turn = math.degrees(abs(geo.wrap_angle(geo.heading(cam) - geo.heading(prev_cam)))) \
+            / dt
         if speed > p.max_head_speed_mps or turn > p.max_head_turn_dps:
             speed = turn = 0.0  # a jump of the tracking, not the head moving
         # level origins: (yaw, t); the eye is shown at Rz(yaw) p_cam + t
-        yaw_o, yaw_t = _yaw(world_T_origin), _yaw(target)
+        yaw_o, yaw_t = geo.heading(world_T_track), geo.heading(target)
         p_cam = cam[:3, 3]
-        eye_now = _rotz(yaw_o, p_cam) + world_T_origin[:3, 3]
-        eye_goal = _rotz(yaw_t, p_cam) + target[:3, 3]
+        eye_now = geo.rotate_z(yaw_o, p_cam) + world_T_track[:3, 3]
+        eye_goal = geo.rotate_z(yaw_t, p_cam) + target[:3, 3]
         d_pos = eye_goal - eye_now
         dist = math.sqrt(float(d_pos @ d_pos))
         if dist > p.snap_m:
             self.last_origin = target
-            return StepResult(target, corrected=True, reason=f"snap {dist:.3f} m")
+            return OriginUpdate(target, corrected=True, reason=f"snap {dist:.3f} m")
         v_max = p.max_translation_mps + (p.translation_gain * speed if p.while_moving else 0.0)
         w_max = math.radians(p.max_rotation_dps
                              + (p.rotation_gain * turn if p.while_moving else 0.0))
-        d_yaw = _wrap(yaw_t - yaw_o)
+        d_yaw = geo.wrap_angle(yaw_t - yaw_o)
         new_yaw = yaw_o + max(-w_max * dt, min(w_max * dt, d_yaw))
         step = d_pos if dist <= v_max * dt else d_pos * (v_max * dt / dist)
         # the eye moves by ``step`` exactly; the origin turns about it
-        new_t = eye_now + step - _rotz(new_yaw, p_cam)
+        new_t = eye_now + step - geo.rotate_z(new_yaw, p_cam)
         self.last_origin = geo.pose_from_xyz_yaw(new_t, new_yaw)
-        return StepResult(self.last_origin)
+        return OriginUpdate(self.last_origin)
 
-
-def _yaw(pose: np.ndarray) -> float:
-    return math.atan2(pose[1, 0], pose[0, 0])
-
-
-def _wrap(angle: float) -> float:
-    return (angle + math.pi) % (2 * math.pi) - math.pi
-
-
-def _rotz(yaw: float, v: np.ndarray) -> np.ndarray:
-    c, s = math.cos(yaw), math.sin(yaw)
-    return np.array([c * v[0] - s * v[1], s * v[0] + c * v[1], v[2]])

@@ -6,10 +6,12 @@ import pytest
 
 from coloc_fg import geometry as geo
 from coloc_fg.backends import Backend, DriftModel, make_backend, registry
+from coloc_fg.calibration import offset_error
+from coloc_fg.calibration.graph import calibrate_graph
 from coloc_fg.errors import RegistryError
 from coloc_fg.sim import HeadsetModel, MocapModel, SimConfig, simulate
 
-BACKENDS = ["filterpy_ekf", "gtsam_fixed_lag"]
+BACKENDS = ["filterpy_kf", "gtsam_fixed_lag"]
 QUIET_HEADSET = dict(noise_pos_m=0.0, noise_rot_deg=0.0, reloc_per_min=0.0)
 QUIET_MOCAP = dict(noise_pos_m=0.0, noise_rot_deg=0.0, outlier_rate=0.0, dropout_fraction=0.0,
                    latency_jitter_ms=0.0)
@@ -29,12 +31,12 @@ def _replay(backend: Backend, user, stride: int = 1):
     for k, cnt in enumerate(counts):
         backend.add_frame(float(hs.track_T_eye.stamps[k]), hs.track_T_eye.poses[k])
         for j in meas[prev:cnt]:
-            backend.add_sample(float(m.capture_stamps[j]), m.poses[j])
+            backend.add_observation(float(m.capture_stamps[j]), m.world_T_body[j])
         prev = cnt
         est = backend.estimate()
         if est is not None:
             out[k] = est
-            when[k] = backend.last_t
+            when[k] = backend.status().last_t
     return out, when
 
 
@@ -58,7 +60,7 @@ def _sim(seed=0, duration=120.0, headset=None, mocap=None):
 
 
 def test_drift_defaults_are_the_simulators():
-    assert DriftModel.from_headset(HeadsetModel()) == DriftModel()
+    assert HeadsetModel().drift == DriftModel()
 
 
 @pytest.mark.parametrize("name", BACKENDS)
@@ -67,7 +69,7 @@ def test_noise_free_tracking_of_the_drift_is_tight(name):
     # a state per sample: within one 0.1 s keyframe the alignment moves by ~2 mm
     extra = {"keyframe_s": 0.005} if name == "gtsam_fixed_lag" else {}
     backend = make_backend(name, {"meas_pos_m": 0.0005, "meas_yaw_deg": 0.05, **extra},
-                           DriftModel.from_headset(HeadsetModel(**QUIET_HEADSET)))
+                           HeadsetModel(**QUIET_HEADSET).drift)
     pos, yaw = _errors(_replay(backend, user), user)
     # the alignment drifts by centimetres over the run; the estimate follows within 1.5 mm
     # (95 %): a filter must weigh each exact measurement against the drift it allows
@@ -75,7 +77,7 @@ def test_noise_free_tracking_of_the_drift_is_tight(name):
                            - user.headset.world_T_track.positions[0])
     assert drift > 0.01
     assert np.percentile(pos, 95) < 0.0015 and np.percentile(yaw, 95) < 0.02
-    assert backend.jumps == []
+    assert backend.status().jumps == ()
 
 
 @pytest.mark.parametrize("name", BACKENDS)
@@ -96,8 +98,8 @@ def test_marker_swaps_are_rejected(name):
     pos, _ = _errors(_replay(backend, user), user)
     # 1 % of samples are swaps of ~5 cm / 15 degrees: the estimate stays within ~noise
     assert np.sqrt(np.mean(pos**2)) < 0.003 and np.max(pos) < 0.015
-    assert backend.rejected >= 0.5 * user.mocap.outlier.sum()
-    assert backend.jumps == []
+    assert backend.status().rejected >= 0.5 * user.mocap.outlier.sum()
+    assert backend.status().jumps == ()
 
 
 @pytest.mark.parametrize("name", BACKENDS)
@@ -115,7 +117,8 @@ def test_relocalisation_is_detected_within_a_second(name):
         step = np.linalg.norm(user.headset.world_T_track.positions[k]
                               - user.headset.world_T_track.positions[k - 1])
         if step > 0.02:
-            assert any(t <= j <= t + 1.0 for j in backend.jumps), (t, backend.jumps)
+            jumps = backend.status().jumps
+            assert any(t <= j <= t + 1.0 for j in jumps), (t, jumps)
             checked += 1
     assert checked >= 2
     pos, _ = _errors(est, user)
@@ -130,22 +133,20 @@ def test_registry_and_entry_point(monkeypatch):
     assert set(BACKENDS) <= set(registry.names())
     with pytest.raises(RegistryError, match="unknown estimator backend 'x'; known: .*gtsam"):
         make_backend("x")
-    ep = EntryPoint("lab_kf", "coloc_fg.backends.filterpy_ekf:FilterpyEkf", "coloc_fg.backends")
+    ep = EntryPoint("lab_kf", "coloc_fg.backends.filterpy_kf:FilterpyKf", "coloc_fg.backends")
     monkeypatch.setattr(reg, "entry_points", lambda group: [ep] if group == ep.group else [])
     monkeypatch.setattr(registry, "_entry_points_read", False)
-    assert make_backend("lab_kf").name == "filterpy_ekf"
+    assert make_backend("lab_kf").name == "filterpy_kf"
 
 
-CALIBRATING = ["filterpy_ekf", "gtsam_fixed_lag", "gtsam_batch"]
+CALIBRATING = ["filterpy_kf", "gtsam_fixed_lag", "graph"]
 
 
 def _calibrated(name: str, user, drift: DriftModel):
     """body_T_eye, clock offset and the alignment errors (m, deg) a backend ends with, started
     knowing neither (identity, 0): online backends with ``self_calibrate``, the batch graph
     on the whole recording."""
-    if name == "gtsam_batch":
-        from coloc_fg.backends.gtsam_batch import calibrate_graph
-
+    if name == "graph":
         res = calibrate_graph(user.headset.track_T_eye, user.mocap.trajectory(), drift=drift)
         truth = user.headset.world_T_track.interpolate(res.world_T_track.stamps).poses
         est = res.world_T_track.poses
@@ -155,10 +156,11 @@ def _calibrated(name: str, user, drift: DriftModel):
     backend = make_backend(name, {"self_calibrate": True}, drift)
     backend.reset = lambda body_T_eye, offset, reset=backend.reset: reset(np.eye(4), 0.0)
     replayed = _replay(backend, user)
-    assert backend.calibrations >= 4 and not backend.calibration_failures
+    status = backend.status()
+    assert status.calibrations >= 4 and not status.calibration_failures
     # the errors after the last re-calibration (every 10 s, from up to 60 s of history)
     pos, yaw = _errors(replayed, user, start_s=52.0)
-    return backend.body_T_eye, backend.clock_offset_s, pos, yaw
+    return status.body_T_eye, status.clock_offset_s, pos, yaw
 
 
 @pytest.mark.parametrize("name", CALIBRATING)
@@ -169,15 +171,13 @@ def test_every_backend_recovers_body_T_eye_latency_and_drift(name, quiet):
     keyframe's one state cannot follow the drift within it), clock offset within 0.5 ms,
     alignment RMS 2 mm. Default noise (outliers, dropouts, jitter): 1.5 mm, 0.05 degrees,
     1 ms, alignment RMS 3 mm."""
-    from coloc_fg.calibration import offset_error
-
     headset = {**QUIET_HEADSET} if quiet else {"reloc_per_min": 0.0}
     mocap = {**(QUIET_MOCAP if quiet else {}), "clock_offset_s": 0.137}
     cfg = SimConfig(duration_s=60.0, headset=HeadsetModel(**headset),
                     mocap=MocapModel(**mocap))
     user = simulate("calibration", cfg, seed=1).users[0]
     body_T_eye, offset, pos, yaw = _calibrated(name, user,
-                                               DriftModel.from_headset(cfg.headset))
+                                               cfg.headset.drift)
     t_err, r_err = offset_error(body_T_eye, user.truth.body_T_eye)
     tol = (0.001, 0.01, 0.0005, 0.002) if quiet else (0.0015, 0.05, 0.001, 0.003)
     assert t_err < tol[0] and r_err < tol[1]

@@ -43,8 +43,8 @@ def test_every_frame_arrives_in_order_with_the_poses_replayed(euler):
         stream = src.stream(name)
         assert stream.valid.all()
         # float32 on the wire: millimetres to ~1e-4, rotations to ~1e-6
-        np.testing.assert_allclose(stream.poses[:, :3, 3], traj.positions, atol=2e-7 * 1000)
-        np.testing.assert_allclose(stream.poses[:, :3, :3], traj.rotations, atol=1e-5)
+        np.testing.assert_allclose(stream.world_T_body[:, :3, 3], traj.positions, atol=2e-7 * 1000)
+        np.testing.assert_allclose(stream.world_T_body[:, :3, :3], traj.rotations, atol=1e-5)
         assert np.all(np.diff(stream.arrival_stamps) >= 0)
 
 
@@ -63,7 +63,7 @@ def test_frequency_divisor_and_untracked_bodies():
     assert src.frames == list(range(1, 401, 4))  # 100 Hz / 25 Hz
     hand = src.stream("Hand")
     assert hand.valid.sum() == 25 and not hand.valid[0]
-    assert np.isnan(hand.poses[~hand.valid]).all()
+    assert np.isnan(hand.world_T_body[~hand.valid]).all()
 
 
 def test_real_time_pacing():
@@ -104,7 +104,7 @@ def test_replay_command_serves_a_recording(tmp_path):
         src = QtmSource("127.0.0.1", port)
         asyncio.run(asyncio.wait_for(src.run(idle_timeout_s=1.0), timeout=60))
         assert src.frames == list(range(1, 201))
-        np.testing.assert_allclose(src.stream("Tool").poses[:, :3, 3], traj.positions,
+        np.testing.assert_allclose(src.stream("Tool").world_T_body[:, :3, 3], traj.positions,
                                    atol=2e-4)
     finally:
         proc.terminate()

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from coloc_fg import geometry as geo
-from coloc_fg.metrics import estimate_latency
+from coloc_fg.latency import estimate_latency
 from coloc_fg.mocap import PLACEHOLDER_POSITION_UNITY, is_placeholder
 from coloc_fg.sim import PLACEHOLDER_POSE, MocapModel, SimConfig, simulate
 
@@ -38,7 +38,7 @@ def test_noise_offset_and_outliers():
     meas = m.measured
     truth = user.truth.world_T_eye.interpolate(m.capture_stamps[meas]).poses \
         @ geo.inverse(user.truth.body_T_eye)
-    err = np.linalg.norm(m.poses[meas, :3, 3] - truth[:, :3, 3], axis=1)
+    err = np.linalg.norm(m.world_T_body[meas, :3, 3] - truth[:, :3, 3], axis=1)
     good = ~m.outlier[meas]
     # the norm of 3-D noise of sigma s has RMS s * sqrt(3)
     assert np.sqrt(np.mean(err[good] ** 2)) == pytest.approx(0.0005 * np.sqrt(3), rel=0.05)
@@ -60,7 +60,7 @@ def test_dropouts_come_in_bursts_of_the_configured_size():
         ends = ends[1:]
     lengths = (ends[: len(starts)] - starts[: len(ends)]) / 100.0
     assert np.mean(lengths) == pytest.approx(0.2, rel=0.2)
-    assert np.all(np.isnan(user.mocap.poses[~valid]))
+    assert np.all(np.isnan(user.mocap.world_T_body[~valid]))
 
 
 def test_placeholder_before_streaming():
@@ -68,8 +68,8 @@ def test_placeholder_before_streaming():
     m = user.mocap
     early = m.capture_stamps < 1.5
     assert np.all(m.placeholder == early)
-    assert np.all(is_placeholder(m.poses[early]))
-    assert not np.any(is_placeholder(m.poses[~early & m.valid]))
+    assert np.all(is_placeholder(m.world_T_body[early]))
+    assert not np.any(is_placeholder(m.world_T_body[~early & m.valid]))
     # the published value is in Unity coordinates: (0.12345, 0.54321, 0.12345)
     np.testing.assert_allclose(geo.internal_to_unity(PLACEHOLDER_POSE)[:3, 3],
                                PLACEHOLDER_POSITION_UNITY)

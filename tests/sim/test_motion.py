@@ -5,7 +5,10 @@ import pytest
 
 from coloc_fg import geometry as geo
 from coloc_fg.sim import SimConfig, simulate
-from coloc_fg.sim.motion import ROOM_HALF_SIZE_M
+from coloc_fg.sim.motion import head_and_hands
+from coloc_fg.sim.paths import ROOM_HALF_SIZE_M, calibration_path, sample_path
+from coloc_fg.sim.walk import CALIBRATION_LOOK, WalkParams
+from coloc_fg.trajectory import Trajectory
 
 
 @pytest.fixture(scope="module")
@@ -122,14 +125,11 @@ def test_duration_option_cuts_exactly():
 def test_eye_between_frames_follows_the_motion_model():
     """``BodyMotion.eye_at`` (used for the mocap's capture instants) equals the motion model
     evaluated on a 10x finer grid, as closely as SLERP between the frames does."""
-    from coloc_fg.sim import motion as mo
-    from coloc_fg.trajectory import Trajectory
-
-    w = mo.WalkParams(**{**mo.WalkParams().__dict__, **mo.CALIBRATION_LOOK})
-    segments = mo.calibration_path(2, w)
+    w = WalkParams(**{**WalkParams().__dict__, **CALIBRATION_LOOK})
+    segments = calibration_path(2, w)
     coarse, fine = np.arange(3000) / 100.0, np.arange(30000) / 1000.0
-    body = mo.head_and_hands(mo.sample_path(segments, coarse), 1.7, w, np.random.default_rng(0))
-    ref = mo.head_and_hands(mo.sample_path(segments, fine), 1.7, w, np.random.default_rng(0))
+    body = head_and_hands(sample_path(segments, coarse), 1.7, w, np.random.default_rng(0))
+    ref = head_and_hands(sample_path(segments, fine), 1.7, w, np.random.default_rng(0))
     q = fine[fine <= coarse[-1]]
     slerp = Trajectory(coarse, body.world_T_eye).interpolate(q).poses
     for poses in (body.eye_at(q), slerp):

@@ -24,12 +24,11 @@ def _run(user, name, params=None):
     act = res.active
     err = np.linalg.norm(res.displayed.positions[act]
                          - user.truth.world_T_eye.positions[act], axis=1)
-    steps = correction_steps(res.world_T_origin[act],
-                             res.origin_T_camera[act].replace(parent="origin"))
+    steps = correction_steps(res.world_T_track[act], res.track_T_eye[act])
     return res, float(np.sqrt(np.mean(err**2))), steps
 
 
-@pytest.mark.parametrize("backend", ["gtsam_fixed_lag", "filterpy_ekf"])
+@pytest.mark.parametrize("backend", ["gtsam_fixed_lag", "filterpy_kf"])
 def test_smoothed_beats_threshold_threefold_without_jumps(user, backend):
     _, ate_threshold, _ = _run(user, "threshold")
     res, ate_smoothed, steps = _run(user, "smoothed", {"backend": backend})
@@ -41,7 +40,7 @@ def test_corrections_stay_within_the_budget(user):
     params = {"max_translation_mps": 0.005, "translation_gain": 0.1, "rotation_gain": 0.1}
     res, _, steps = _run(user, "smoothed", params)
     act = res.active
-    cam = res.origin_T_camera.poses[act]
+    cam = res.track_T_eye.poses[act]
     speed = np.linalg.norm(np.diff(cam[:, :3, 3], axis=0), axis=1) * 100.0  # m/s at 100 Hz
     budget = (0.005 + 0.1 * speed) / 100.0  # per frame
     assert np.all(steps.translation_m <= budget + 1e-9)
@@ -53,15 +52,21 @@ def test_without_motion_gating_the_budget_is_the_floor(user):
     assert steps.max_translation_m <= 0.02 / 100.0 + 1e-9
 
 
-def test_params_and_backend_names_are_checked():
+def test_params_and_backend_names_are_checked_when_made():
+    """Before any session starts: the strategy's own params, the backend's name and the
+    backend's params, each error naming its key path."""
     with pytest.raises(ConfigError, match="max_translation_mps must be >= 0"):
         make_strategy("smoothed", {"max_translation_mps": -1})
-    from coloc_fg.errors import RegistryError
-    from coloc_fg.strategies import SessionContext
-
-    strat = make_strategy("smoothed", {"backend": "nope"})
-    with pytest.raises(RegistryError, match="unknown estimator backend 'nope'"):
-        strat.reset(SessionContext(np.eye(4), 100.0))
+    with pytest.raises(ConfigError, match=r"^p\.backend: unknown estimator backend 'nope'; "
+                       "known: filterpy_kf, gtsam_fixed_lag"):
+        make_strategy("smoothed", {"backend": "nope"}, "p")
+    with pytest.raises(ConfigError, match=r"^p\.backend_params\.keyframe_s: expected a number"):
+        make_strategy("smoothed", {"backend_params": {"keyframe_s": "x"}}, "p")
+    with pytest.raises(ConfigError, match=r"^p\.backend_params\.lag: unknown key"):
+        make_strategy("smoothed", {"backend": "filterpy_kf", "backend_params": {"lag": 1}}, "p")
+    # the resolved params carry every backend default
+    strat = make_strategy("smoothed", {"backend": "filterpy_kf"})
+    assert strat.params.backend_params["gate_sigma"] == 5.0
 
 
 def test_after_a_relocalisation_the_error_comes_back_down():
@@ -71,7 +76,7 @@ def test_after_a_relocalisation_the_error_comes_back_down():
     res = run_session(user.headset.track_T_eye, user.headset.tracked, user.mocap,
                       make_strategy("smoothed"), user.truth.body_T_eye)
     err = np.linalg.norm(res.displayed.positions - user.truth.world_T_eye.positions, axis=1)
-    t = res.origin_T_camera.stamps
+    t = res.track_T_eye.stamps
     assert len(user.headset.recovery_stamps) >= 1
     for rec in user.headset.recovery_stamps:
         later = (t > rec + 3.0) & (t < rec + 4.0)

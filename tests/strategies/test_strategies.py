@@ -4,12 +4,14 @@ import numpy as np
 import pytest
 
 from coloc_fg import geometry as geo
+from coloc_fg.alignment import tilt_deg
 from coloc_fg.errors import RegistryError
-from coloc_fg.metrics import estimate_latency, jitter
+from coloc_fg.latency import estimate_latency
+from coloc_fg.metrics import jitter
 from coloc_fg.mocap import MocapStream
 from coloc_fg.session import State, run_session
 from coloc_fg.sim import MocapModel, SimConfig, simulate
-from coloc_fg.strategies import Frame, StepResult, Strategy, make_strategy, registry
+from coloc_fg.strategies import Frame, OriginUpdate, Strategy, make_strategy, registry
 from coloc_fg.strategies.threshold import Threshold
 from coloc_fg.trajectory import Trajectory
 
@@ -53,13 +55,13 @@ class Recorder(Strategy):
         self.seen_arrivals: list[float] = []
         self.violations = 0
 
-    def step(self, frame: Frame, world_T_origin) -> StepResult:
+    def step(self, frame: Frame, world_T_track) -> OriginUpdate:
         arr = frame.new_samples.arrival_stamps
         self.violations += int(np.sum(arr > frame.t))
         if frame.latest_arrival_t is not None and frame.latest_arrival_t > frame.t:
             self.violations += 1
         self.seen_arrivals.extend(arr.tolist())
-        return StepResult(world_T_origin)
+        return OriginUpdate(world_T_track)
 
 
 def test_a_strategy_never_sees_a_sample_before_it_arrives(patrol):
@@ -68,10 +70,10 @@ def test_a_strategy_never_sees_a_sample_before_it_arrives(patrol):
     assert rec.violations == 0
     seen = np.array(rec.seen_arrivals)
     assert np.all(np.diff(seen) >= 0)  # in order, each once
-    first_track = res.events[[e.target for e in res.events].index("TRACK")].frame
+    first_track = res.events[[e.target for e in res.events].index(State.TRACK)].frame
     m = patrol.mocap
     expected = m.arrival_stamps[m.measured]
-    t = res.origin_T_camera.stamps
+    t = res.track_T_eye.stamps
     # this fixture never enters ERROR (where steps pause), so every sample that arrived
     # after tracking started was shown exactly once
     assert not np.any(res.states == State.ERROR)
@@ -82,12 +84,12 @@ def test_a_strategy_never_sees_a_sample_before_it_arrives(patrol):
 def test_threshold_corrects_exactly_when_the_residual_crosses(patrol):
     strat = make_strategy("threshold", {"threshold_m": 0.05})
     res = _run(patrol, strat)
-    o = res.world_T_origin.poses
-    cams = res.origin_T_camera.poses
+    o = res.world_T_track.poses
+    cams = res.track_T_eye.poses
     rec = res.received_world_T_eye
     m = patrol.mocap
     meas_arrival = m.arrival_stamps[m.measured]
-    t = res.origin_T_camera.stamps
+    t = res.track_T_eye.stamps
     n_meas = np.searchsorted(meas_arrival, t, side="right")
     new = np.r_[False, np.diff(n_meas) > 0]
     corrected = res.states == State.CORRECT
@@ -140,21 +142,20 @@ def test_continuous_shows_the_mocap_latency_and_its_jitter(patrol):
 
 def test_one_time_aligns_once_and_then_holds(patrol):
     res = _run(patrol, make_strategy("one_time"))
-    o = res.world_T_origin.poses[res.active]
-    starts = [e for e in res.events if e.target == "TRACK" and e.source != "CORRECT"]
+    o = res.world_T_track.poses[res.active]
+    starts = [e for e in res.events if e.target == State.TRACK and e.source != State.CORRECT]
     changes = np.flatnonzero(np.any(np.abs(np.diff(o, axis=0)) > 0, axis=(1, 2)))
     assert len(changes) == len(starts) - 1  # only where tracking (re)started
 
 
 def test_full_6dof_alignment_is_available(patrol):
     res = _run(patrol, make_strategy("one_time", {"level": False}))
-    from coloc_fg.alignment import tilt_deg
 
     # 6-DoF takes the mocap's pitch and roll too: their noise (0.1 deg per axis) tilts the
     # whole tracking space, for good, from that instant
-    assert tilt_deg(res.world_T_origin.poses[res.active][0]) > 0.05
+    assert tilt_deg(res.world_T_track.poses[res.active][0]) > 0.05
     level = _run(patrol, make_strategy("one_time"))
-    assert tilt_deg(level.world_T_origin.poses[level.active][0]) < 1e-9
+    assert tilt_deg(level.world_T_track.poses[level.active][0]) < 1e-9
 
 
 def test_zero_latency_noise_free_continuous_shows_the_truth():

@@ -1,10 +1,11 @@
-"""``filterpy_ekf``: a Kalman filter on the level alignment (x, y, z, yaw), with filterpy.
+"""``filterpy_kf``: a linear Kalman filter on the level alignment (x, y, z, yaw), with filterpy.
 
 The classic baseline: a random-walk state whose process noise is the drift model over the time
-and distance since the previous sample (with the yaw-translation coupling of a map that turns
-about the user's eye, :meth:`~coloc_fg.backends.DriftModel.covariance_xyzyaw`); each mocap
-sample measures the state directly (the
-yaw innovation wrapped to (-pi, pi]). A measurement more than ``gate_sigma`` standard
+and distance since the previous measurement (with the yaw-translation coupling of a map that
+turns about the user's eye, :meth:`coloc_fg.drift.DriftModel.covariance_xyzyaw`); each
+measurement observes the state directly (the yaw innovation wrapped to [-pi, pi)), so the
+filter is linear: filterpy's ``KalmanFilter``. (Until version 0.1 it was called
+``filterpy_ekf``.) A measurement more than ``gate_sigma`` standard
 deviations off in any component is rejected (a marker swap); ``jump_after`` rejections in a row
 mean the headset relocalised: the filter restarts from the measurement.
 """
@@ -13,11 +14,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from . import Backend, Measurement, wrap
+from .. import geometry as geo
+from .level import LevelFilter, Measurement
 
 
-class FilterpyEkf(Backend):
-    name = "filterpy_ekf"
+class FilterpyKf(LevelFilter):
+    name = "filterpy_kf"
 
     def __init__(self, params=None, drift=None):
         super().__init__(params, drift)
@@ -49,7 +51,7 @@ class FilterpyEkf(Backend):
         self.kf.Q = self.drift.covariance_xyzyaw(dt, m.distance_m, float(self.kf.x[3, 0]),
                                                  m.cam_xyz) + 1e-14 * np.eye(4)
         self.kf.predict()
-        z = np.r_[m.xyz, self.kf.x[3, 0] + wrap(m.yaw - self.kf.x[3, 0])]
+        z = np.r_[m.xyz, self.kf.x[3, 0] + geo.wrap_angle(m.yaw - self.kf.x[3, 0])]
         s = self.kf.P + self.R
         y = z - self.kf.x[:, 0]
         if np.any(np.abs(y) > self.params.gate_sigma * np.sqrt(np.diag(s))):
@@ -68,4 +70,4 @@ class FilterpyEkf(Backend):
         if self.t is None:
             return None
         x = self.kf.x[:, 0]
-        return self.pose(x[:3], float(x[3]))
+        return geo.pose_from_xyz_yaw(x[:3], float(x[3]))

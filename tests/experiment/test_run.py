@@ -8,7 +8,7 @@ import pytest
 
 from coloc_fg.cli import main
 from coloc_fg.config import load_config
-from coloc_fg.experiment import COLUMNS, run_experiment
+from coloc_fg.experiment import CALIBRATION_COLUMNS, COLUMNS, run_experiment
 
 SMALL = ["seeds=[0]", "calibration.compare=[paper]", "calibration.duration_s=30",
          "scenarios=[{name: patrol, repetitions: 1}, {name: multi_user, cycles: 1}]"]
@@ -19,34 +19,40 @@ SINGLE = {"ate_rmse", "ate_rmse_paper", "latency_estimate", "display_latency",
 
 
 @pytest.fixture(scope="module")
-def rows():
+def result():
     return run_experiment(load_config(None, SMALL))
 
 
-def test_every_user_and_strategy_has_every_metric(rows):
+def test_every_user_and_strategy_has_every_metric(result):
     by = {}
-    for r in rows:
+    for r in result.rows:
         by.setdefault((r.scenario, r.user, r.strategy), set()).add(r.metric)
     for strategy in ("one_time", "continuous", "threshold"):
         assert SINGLE <= by[("patrol", "user1", strategy)]
         for user in ("user1", "user2"):
             assert SINGLE | {"fistbump_hand_error", "remote_head_error"} \
                 <= by[("multi_user", user, strategy)]
+    calib = {}
+    for r in result.calibration_rows:
+        calib.setdefault((r.scenario, r.user, r.method), set()).add(r.metric)
     for user in ("user1", "user2"):
-        assert {"calib_translation_error", "calib_rotation_error", "clock_offset_error"} \
-            <= by[("multi_user", user, "calibration/paper")]
+        assert calib[("multi_user", user, "paper")] == {
+            "calib_translation_error", "calib_rotation_error", "clock_offset_error"}
 
 
-def test_strategies_differ_as_they_should(rows):
+def test_strategies_differ_as_they_should(result):
     def val(metric, strategy, scenario="patrol"):
-        return next(r.value for r in rows if r.metric == metric and r.strategy == strategy
-                    and r.scenario == scenario and r.user == "user1")
+        return next(r.value for r in result.rows if r.metric == metric
+                    and r.strategy == strategy and r.scenario == scenario
+                    and r.user == "user1")
 
     assert val("display_latency", "continuous") > 60.0
     assert abs(val("display_latency", "threshold")) < 10.0
     assert val("corrections", "one_time") == 0
     assert val("ate_rmse_paper", "continuous") < val("ate_rmse_paper", "one_time")
-    assert val("calib_translation_error", "calibration/paper") < 0.01
+    cal = next(r.value for r in result.calibration_rows
+               if r.metric == "calib_translation_error" and r.method == "paper")
+    assert cal < 0.01
 
 
 def test_cli_run_writes_outputs_and_keeps_existing_results(tmp_path):
@@ -62,6 +68,8 @@ def test_cli_run_writes_outputs_and_keeps_existing_results(tmp_path):
         assert tuple(next(reader)) == COLUMNS
         body = list(reader)
     assert len(body) > 50 and all(len(r) == len(COLUMNS) for r in body)
+    with (out / "calibration.csv").open() as f:
+        assert tuple(next(csv.reader(f))) == CALIBRATION_COLUMNS
     assert (out / "config.resolved.yaml").read_text().startswith("experiment: paper")
     assert (out / "figures" / "patrol.png").stat().st_size > 10_000
     assert (out / "figures" / "multi_user.png").exists()
@@ -90,8 +98,8 @@ def test_multi_user_graph_calibration_can_share_one_clock_offset():
             "mocap.clock_offset_s=0.137"]
 
     def offsets(extra):
-        rows = run_experiment(load_config(None, base + extra))
-        return {r.user: r.value for r in rows if r.strategy == "calibration/graph"
+        cal = run_experiment(load_config(None, base + extra)).calibration_rows
+        return {r.user: r.value for r in cal if r.method == "graph"
                 and r.metric == "clock_offset_error"}
 
     shared = offsets(["calibration.shared_clock_offset=true"])

@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
-from coloc_fg.backends.gtsam_batch import calibrate_graph
+from coloc_fg import geometry as geo
 from coloc_fg.calibration import calibrate, offset_error
+from coloc_fg.calibration.graph import calibrate_graph, calibrate_users, sample_error
 from coloc_fg.sim import HeadsetModel, MocapModel, SimConfig, simulate
 
 NOISE_FREE = SimConfig(
@@ -61,8 +62,6 @@ def test_n_users_in_one_graph():
     """Three users in one graph: without a shared unknown the joint solve is the separate
     ones (same estimate to 1e-6); with their headsets on one clock, one clock offset is
     estimated from all three, within 0.5 ms, and every body_T_eye within 1.5 mm."""
-    from coloc_fg.backends.gtsam_batch import calibrate_users
-
     cfg = SimConfig(duration_s=30.0, mocap=MocapModel(clock_offset_s=0.137))
     users = [simulate("calibration", cfg, seed=s).users[0] for s in (1, 2, 3)]
     recordings = [(u.headset.track_T_eye, u.mocap.trajectory()) for u in users]
@@ -79,3 +78,38 @@ def test_n_users_in_one_graph():
         assert res.world_T_track.parent == "world" and len(res.world_T_track) > 100
     with pytest.raises(ValueError, match="at least one"):
         calibrate_users([])
+
+
+def _numerical_jacobian(f, pose, eps=1e-6):
+    """Central differences of ``f`` along gtsam's own retraction of ``pose``."""
+    cols = []
+    for i in range(6):
+        d = np.zeros(6)
+        d[i] = eps
+        cols.append((f(pose.retract(d)) - f(pose.retract(-d))) / (2 * eps))
+    return np.column_stack(cols)
+
+
+@pytest.mark.parametrize("residual", [0.0, 1e-3])
+def test_sample_factor_jacobians_match_numerical_derivatives(residual):
+    """The analytic Jacobians of a sample's factor (w.r.t. the alignment keyframe A and
+    body_T_eye X) against central differences: equal to 1e-7 where the residual is zero,
+    within 1e-3 at a residual of 1e-3 (they are first order in it, by design)."""
+    import gtsam
+
+    rng = np.random.default_rng(3)
+    a, x, b = (gtsam.Pose3(geo.exp(rng.normal(0, [0.3, 0.3, 1.0, 1.0, 1.0, 1.0])))
+               for _ in range(3))
+    # W such that the residual is exactly ``residual`` in every component
+    err = gtsam.Pose3(geo.exp(np.full(6, residual)))
+    w = a.compose(b).compose(err).compose(x.inverse())
+    jac = [None, None]
+    value = sample_error(a, x, w, b, jac)
+    np.testing.assert_allclose(value, np.full(6, residual), atol=1e-9)
+    num_a = _numerical_jacobian(lambda p: sample_error(p, x, w, b), a)
+    num_x = _numerical_jacobian(lambda p: sample_error(a, p, w, b), x)
+    tol = 1e-7 if residual == 0 else 1e-3
+    np.testing.assert_allclose(jac[0], num_a, atol=tol * max(1.0, np.abs(num_a).max()))
+    np.testing.assert_allclose(jac[1], num_x, atol=tol)
+    # a wrong Jacobian would be far off: the adjoint is not the identity here
+    assert np.abs(jac[0] + np.eye(6)).max() > 0.1

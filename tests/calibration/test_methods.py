@@ -1,9 +1,11 @@
-"""Calibration methods recover the simulator's body-to-eye offset and clock offset."""
+"""Every calibration method (by name, :func:`calibrate`) recovers the simulator's body-to-eye
+offset and clock offset."""
 
 import numpy as np
 import pytest
 
-from coloc_fg.calibration import CALIBRATION_METHODS, calibrate, offset_error
+from coloc_fg import geometry as geo
+from coloc_fg.calibration import CalibrationMethod, calibrate, offset_error
 from coloc_fg.errors import ConfigError
 from coloc_fg.sim import HeadsetModel, MocapModel, SimConfig, simulate
 
@@ -27,7 +29,7 @@ def noisy():
     return simulate("calibration", SimConfig(duration_s=60.0), seed=0).users[0]
 
 
-@pytest.mark.parametrize("method", CALIBRATION_METHODS)
+@pytest.mark.parametrize("method", list(CalibrationMethod))
 def test_noise_free_recovery_is_exact(clean, method):
     res = calibrate(clean.headset.track_T_eye, clean.mocap.trajectory(), method,
                     clock_offset_s=0.0)
@@ -46,7 +48,7 @@ TOLERANCE = {"paper": (0.003, 0.1), "shah": (0.01, 0.5), "li": (0.04, 0.5),
              "andreff": (0.025, 0.5), "daniilidis": (0.005, 0.5), "graph": (0.0015, 0.05)}
 
 
-@pytest.mark.parametrize("method", CALIBRATION_METHODS)
+@pytest.mark.parametrize("method", list(CalibrationMethod))
 def test_recovery_with_default_noise_within_stated_tolerance(noisy, method):
     res = calibrate(noisy.headset.track_T_eye, noisy.mocap.trajectory(), method,
                     clock_offset_s=0.0)
@@ -70,8 +72,6 @@ def test_unknown_method_lists_the_known_ones(clean):
 
 
 def test_offset_error_known_case():
-    from coloc_fg import geometry as geo
-
     truth = geo.exp(np.array([0.1, 0.0, 0.0, 0.06, 0.0, -0.09]))
     est = truth @ geo.make_pose(geo.rot_z(np.radians(2.0)), [0.003, 0.004, 0.0])
     t, r = offset_error(est, truth)

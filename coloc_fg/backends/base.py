@@ -1,0 +1,63 @@
+"""The estimator backend interface: four methods, and an optional status for diagnostics."""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from dataclasses import dataclass, field
+from typing import Any, ClassVar
+
+from ..drift import DriftModel
+from ..geometry import FloatArray
+
+
+@dataclass(frozen=True)
+class BackendStatus:
+    """What a backend says about itself (for tests and diagnostics; never needed to use it)."""
+
+    last_t: float | None = None  #: headset time [s] of the newest measurement used
+    jumps: tuple[float, ...] = ()  #: headset times [s] of the relocalisations it detected
+    rejected: int = 0  #: measurements rejected as outliers
+    body_T_eye: FloatArray | None = None  #: the calibration it uses now
+    clock_offset_s: float | None = None
+    calibrations: int = 0  #: online re-calibrations done (``self_calibrate``)
+    calibration_failures: tuple[str, ...] = field(default=())  #: why one could not be done
+
+
+class Backend(ABC):
+    """An online estimator of one headset's drifting alignment ``world_T_track``.
+
+    A backend is made as ``Backend(params, drift)`` (its ``Params`` dataclass, checked, and a
+    :class:`~coloc_fg.drift.DriftModel`, or None for the default) and then fed, in time order:
+    """
+
+    name: ClassVar[str] = "backend"
+
+    @dataclass(frozen=True)
+    class Params:
+        pass
+
+    def __init__(self, params: Any = None, drift: DriftModel | None = None):
+        self.params = params if params is not None else self.Params()
+        self.drift = drift or DriftModel()
+
+    @abstractmethod
+    def reset(self, body_T_eye: FloatArray, clock_offset_s: float = 0.0) -> None:
+        """Before the first frame: the calibration (``body_T_eye``, reference clock minus
+        headset clock [s])."""
+
+    @abstractmethod
+    def add_frame(self, t: float, track_T_eye: FloatArray) -> None:
+        """Every headset frame: its time [s] and the headset's own eye pose."""
+
+    @abstractmethod
+    def add_observation(self, capture_t: float, world_T_body: FloatArray) -> None:
+        """Every reference measurement as it arrives: its capture time (reference clock) and
+        the body pose it measured."""
+
+    @abstractmethod
+    def estimate(self) -> FloatArray | None:
+        """The current ``world_T_track`` (4, 4), level; None before any measurement."""
+
+    def status(self) -> BackendStatus:
+        """Diagnostics (override to report them)."""
+        return BackendStatus()

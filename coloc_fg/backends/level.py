@@ -1,0 +1,180 @@
+"""The helpers the built-in backends are made of: the level alignment each reference
+measurement implies, and a base class that turns measurements into a backend.
+
+Every measurement ``j``, captured at headset time ``c_j`` (its capture stamp minus the clock
+offset), paired with the headset's own eye pose at that instant, ``track_T_eye(c_j)``
+(interpolated from the frames already seen, :class:`HeadsetBuffer`), measures the alignment
+directly (:class:`LevelMeasurements`):
+
+    world_T_track(c_j) = world_T_body_j @ body_T_eye @ inv(track_T_eye(c_j))
+
+Both the headset's tracking frame and the room are gravity-aligned, so the alignment is level:
+x, y, z and yaw. :class:`LevelFilter` is a :class:`~coloc_fg.backends.base.Backend` that feeds
+such measurements to :meth:`LevelFilter.update` (what a subclass implements: fuse them with
+the drift model, reject outliers, detect relocalisations), optionally with self-calibration
+(:class:`~coloc_fg.backends.self_calibration.SelfCalibration`).
+"""
+
+from __future__ import annotations
+
+from abc import abstractmethod
+from collections import deque
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import geometry as geo
+from ..drift import DriftModel
+from ..geometry import FloatArray
+from .base import Backend, BackendStatus
+from .self_calibration import SelfCalibration
+
+
+@dataclass(frozen=True)
+class Measurement:
+    """The level alignment one reference measurement implies."""
+
+    t: float  #: headset clock [s]
+    xyz: FloatArray  #: (3,) [m]
+    yaw: float  #: [rad]
+    distance_m: float  #: distance the eye walked since the previous measurement
+    cam_xyz: FloatArray  #: the eye in the track frame at the measurement's instant [m]
+
+
+class HeadsetBuffer:
+    """The recent headset poses as (time, position, yaw): enough to interpolate, at a past
+    capture time, what the level alignment uses of ``track_T_eye``."""
+
+    def __init__(self, seconds: float = 2.0):
+        self.seconds = seconds
+        self.stamps: deque[float] = deque()
+        self.xyz: deque[FloatArray] = deque()
+        self.yaws: deque[float] = deque()
+
+    def add(self, t: float, pose: FloatArray) -> None:
+        yaw = geo.heading(pose)
+        if self.yaws:  # keep yaw continuous, so that it interpolates linearly
+            yaw = self.yaws[-1] + geo.wrap_angle(yaw - self.yaws[-1])
+        self.stamps.append(t)
+        self.xyz.append(pose[:3, 3].copy())
+        self.yaws.append(yaw)
+        while self.stamps[0] < t - self.seconds:
+            self.stamps.popleft()
+            self.xyz.popleft()
+            self.yaws.popleft()
+
+    def at(self, t: float) -> tuple[FloatArray, float] | None:
+        """Position and yaw at ``t`` (None outside the buffered span or across a gap)."""
+        stamps = self.stamps
+        if not stamps or t < stamps[0] or t > stamps[-1]:
+            return None
+        k = len(stamps) - 1
+        while k > 0 and stamps[k - 1] > t:  # captures are recent: search from the newest
+            k -= 1
+        if k == 0:
+            return self.xyz[0], self.yaws[0]
+        t0, t1 = stamps[k - 1], stamps[k]
+        if t1 - t0 > 0.1:  # never interpolate across a headset gap
+            return None
+        a = (t - t0) / (t1 - t0) if t1 > t0 else 1.0
+        return (self.xyz[k - 1] + a * (self.xyz[k] - self.xyz[k - 1]),
+                self.yaws[k - 1] + a * (self.yaws[k] - self.yaws[k - 1]))
+
+
+class LevelMeasurements:
+    """Turns reference measurements into :class:`Measurement`: the recent headset frames, the
+    distance walked between measurements, and the calibration (``body_T_eye``, clock offset)."""
+
+    def __init__(self) -> None:
+        self.buffer = HeadsetBuffer()
+        self.body_T_eye = np.eye(4)
+        self.clock_offset_s = 0.0
+        self.last_eye_xyz: FloatArray | None = None
+        self.walked_m = 0.0
+
+    def calibrate(self, body_T_eye: FloatArray, clock_offset_s: float) -> None:
+        self.body_T_eye = np.asarray(body_T_eye, dtype=float)
+        self.clock_offset_s = clock_offset_s
+
+    def add_frame(self, t: float, track_T_eye: FloatArray) -> None:
+        self.buffer.add(t, track_T_eye)
+        p = track_T_eye[:3, 3]
+        if self.last_eye_xyz is not None:
+            self.walked_m += float(np.linalg.norm(p - self.last_eye_xyz))
+        self.last_eye_xyz = p.copy()
+
+    def measure(self, capture_t: float, world_T_body: FloatArray) -> Measurement | None:
+        """The level alignment a measurement implies, as
+        :func:`coloc_fg.alignment.align_origin` computes it (None if the headset pose at the
+        measurement's instant is unknown)."""
+        t = capture_t - self.clock_offset_s
+        cam = self.buffer.at(t)
+        if cam is None:
+            return None
+        cam_xyz, cam_yaw = cam
+        eye = world_T_body @ self.body_T_eye
+        yaw = geo.heading(eye) - cam_yaw
+        xyz = eye[:3, 3] - geo.rotate_z(yaw, cam_xyz)
+        walked, self.walked_m = self.walked_m, 0.0
+        return Measurement(t, xyz, float(geo.wrap_angle(yaw)), walked, np.asarray(cam_xyz))
+
+
+class LevelFilter(Backend):
+    """A backend on level measurements. Subclasses set ``name`` and ``Params`` (extending
+    these) and implement :meth:`update`, :meth:`restart` and :meth:`estimate`."""
+
+    @dataclass(frozen=True)
+    class Params:
+        meas_pos_m: float = 0.002  #: sigma of one measurement's position [m]
+        meas_yaw_deg: float = 0.3  #: sigma of one measurement's yaw [deg]
+        gate_sigma: float = 5.0  #: a measurement further than this many sigmas is suspect
+        jump_after: int = 15  #: this many suspect measurements in a row: a relocalisation
+        #: estimate body_T_eye and the clock offset online too (:mod:`.self_calibration`)
+        self_calibrate: bool = False
+        calibrate_window_s: float = 60.0  #: ... from at most this much recent history [s]
+        calibrate_every_s: float = 10.0  #: ... this often [s]
+
+    def __init__(self, params=None, drift: DriftModel | None = None):
+        super().__init__(params, drift)
+        p = self.params
+        self.measurements = LevelMeasurements()
+        self.self_calibration = (SelfCalibration(p.calibrate_window_s, p.calibrate_every_s,
+                                                 self.drift) if p.self_calibrate else None)
+        self.jumps: list[float] = []  #: headset times at which a relocalisation was detected
+        self.rejected = 0
+        self.last_t: float | None = None  #: headset time of the newest measurement used
+
+    def reset(self, body_T_eye: FloatArray, clock_offset_s: float = 0.0) -> None:
+        self.measurements.calibrate(body_T_eye, clock_offset_s)
+
+    def add_frame(self, t: float, track_T_eye: FloatArray) -> None:
+        self.measurements.add_frame(t, track_T_eye)
+        if self.self_calibration is not None:
+            self.self_calibration.add_frame(t, track_T_eye)
+
+    def add_observation(self, capture_t: float, world_T_body: FloatArray) -> None:
+        if self.self_calibration is not None:
+            new = self.self_calibration.add_observation(capture_t, world_T_body)
+            if new is not None:
+                self.measurements.calibrate(*new)
+                self.restart()  # the new body_T_eye moves every measurement
+        m = self.measurements.measure(capture_t, world_T_body)
+        if m is not None:
+            self.update(m)
+            self.last_t = m.t
+
+    def status(self) -> BackendStatus:
+        sc = self.self_calibration
+        return BackendStatus(
+            self.last_t, tuple(self.jumps), self.rejected, self.measurements.body_T_eye,
+            self.measurements.clock_offset_s, sc.calibrations if sc else 0,
+            tuple(sc.failures) if sc else ())
+
+    @abstractmethod
+    def update(self, m: Measurement) -> None:
+        """Fuse one measurement (reject it, or start a new segment at a relocalisation)."""
+
+    @abstractmethod
+    def restart(self) -> None:
+        """Forget the alignment estimate: the next measurement starts a new segment."""
+

@@ -1,0 +1,32 @@
+"""Extrinsic calibration: the fixed offset ``body_T_eye`` between the reference's body on the
+headset (the mocap rigid body) and the headset's eye centre, the clock offset between the
+reference and the headset, and the room alignment.
+
+The data are pairs, at the same instant, of the body's world pose ``A_i = world_T_body`` and
+the headset's own eye pose ``B_i = track_T_eye``. They satisfy
+
+    world_T_body(t) @ body_T_eye = world_T_track @ track_T_eye(t)        (AX = ZB)
+
+with two unknowns: ``X = body_T_eye`` and ``Z = world_T_track``. The methods
+(:class:`CalibrationMethod`):
+
+- ``paper``, ``shah``, ``li``, ``tsai``, ``park``, ``horaud``, ``andreff``, ``daniilidis``:
+  from pose pairs at one clock offset, ``Z`` constant (:mod:`.hand_eye`); the clock offset is
+  estimated first by cross-correlating the two motions (:mod:`.pairing`), unless given;
+- ``graph``: the factor graph (:mod:`.graph`): ``X`` with a drifting chain for ``Z``, robust
+  losses, relocalisations as new segments, the clock offset refined jointly, N users in one
+  graph if wanted.
+
+Modules: :mod:`.result` (names and results), :mod:`.pairing`, :mod:`.hand_eye`,
+:mod:`.graph`, :mod:`.calibrate` (by method name), :mod:`.files` (YAML).
+"""
+
+from .calibrate import calibrate, calibrate_users
+from .files import load_calibration, save_calibration
+from .hand_eye import calibrate_pairs
+from .pairing import estimate_clock_offset, pair_poses
+from .result import CalibrationMethod, CalibrationResult, offset_error
+
+__all__ = ["CalibrationMethod", "CalibrationResult", "calibrate", "calibrate_pairs",
+           "calibrate_users", "estimate_clock_offset", "load_calibration", "offset_error",
+           "pair_poses", "save_calibration"]

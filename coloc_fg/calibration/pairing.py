@@ -1,0 +1,58 @@
+"""Pairing the two recordings of a calibration: the headset's own pose at each reference
+sample's instant, and the clock offset between them."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .. import geometry as geo
+from ..errors import AssociationError
+from ..latency import estimate_latency
+from ..trajectory import Trajectory
+
+FloatArray = geo.FloatArray
+
+
+def pair_poses(
+    track_T_eye: Trajectory, world_T_body: Trajectory, clock_offset_s: float = 0.0,
+    max_gap_s: float = 0.1,
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Pairs (A_i, B_i) at the reference samples' instants on the headset clock.
+
+    The headset is interpolated at ``capture stamp - clock_offset_s``; reference samples
+    outside the headset's span, or inside a gap of it longer than ``max_gap_s``, are dropped.
+    Returns (stamps on the headset clock, A (N, 4, 4), B (N, 4, 4)).
+    """
+    src = track_T_eye.deduplicated()
+    t = world_T_body.stamps - clock_offset_s
+    inside = (t >= src.stamps[0]) & (t <= src.stamps[-1])
+    idx = np.clip(np.searchsorted(src.stamps, t, side="right"), 1, len(src) - 1)
+    inside &= (src.stamps[idx] - src.stamps[idx - 1]) <= max_gap_s
+    if inside.sum() < 3:
+        raise AssociationError(
+            f"only {int(inside.sum())} samples of {world_T_body.name} fall inside the "
+            f"headset recording {track_T_eye.name} (clock offset {clock_offset_s} s)"
+        )
+    b = src.interpolate(t[inside]).poses
+    return t[inside], world_T_body.poses[inside], b
+
+
+def estimate_clock_offset(track_T_eye: Trajectory, world_T_body: Trajectory,
+                          max_offset_s: float = 0.5, max_span_s: float | None = None) -> float:
+    """Reference clock minus headset clock [s], by cross-correlating the two motions.
+
+    With ``max_span_s``, a longer recording is cut to the window of that length in which the
+    headset turns most (the signal is its angular velocity), which costs a fraction of the
+    whole and is as good for a constant offset.
+    """
+    if max_span_s is not None and track_T_eye.duration > max_span_s:
+        stamps = track_T_eye.stamps
+        turned = np.r_[0.0, np.cumsum(geo.rotation_angle(
+            np.swapaxes(track_T_eye.rotations[:-1], 1, 2) @ track_T_eye.rotations[1:]))]
+        end = np.searchsorted(stamps, stamps + max_span_s, side="right") - 1
+        start = int(np.argmax(turned[end] - turned))
+        t0, t1 = stamps[start], stamps[end[start]]
+        track_T_eye = track_T_eye[(stamps >= t0) & (stamps <= t1)]
+        ref = world_T_body.stamps
+        world_T_body = world_T_body[(ref >= t0 - max_offset_s) & (ref <= t1 + max_offset_s)]
+    return estimate_latency(track_T_eye, world_T_body, max_lag_s=max_offset_s).latency_s

@@ -1,0 +1,54 @@
+"""What a calibration is called and what it finds."""
+
+from __future__ import annotations
+
+import enum
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import geometry as geo
+
+FloatArray = geo.FloatArray
+
+
+class CalibrationMethod(enum.StrEnum):
+    """The calibration methods (see :mod:`coloc_fg.calibration`)."""
+
+    PAPER = "paper"
+    SHAH = "shah"
+    LI = "li"
+    TSAI = "tsai"
+    PARK = "park"
+    HORAUD = "horaud"
+    ANDREFF = "andreff"
+    DANIILIDIS = "daniilidis"
+    GRAPH = "graph"
+
+    @property
+    def uses_pairs(self) -> bool:
+        """Solved from pose pairs at one clock offset (all but the graph, which takes the
+        trajectories and estimates its own clock offset)."""
+        return self is not CalibrationMethod.GRAPH
+
+
+@dataclass(frozen=True)
+class CalibrationResult:
+    """What a calibration found. Transforms (4, 4); offset [s] = reference clock - headset."""
+
+    method: CalibrationMethod | str  #: a method, or what a calibration file names
+    body_T_eye: FloatArray
+    world_T_track: FloatArray
+    clock_offset_s: float
+    pairs: int
+    residual_rmse_m: float  #: position RMS of ``A_i X - Z B_i`` over all pairs [m]
+
+    def errors(self, body_T_eye_true: FloatArray) -> tuple[float, float]:
+        """Translation [m] and rotation [deg] error of ``body_T_eye`` against a truth."""
+        return offset_error(self.body_T_eye, body_T_eye_true)
+
+
+def offset_error(estimate: FloatArray, truth: FloatArray) -> tuple[float, float]:
+    """Translation [m] and rotation [deg] of ``inv(truth) @ estimate``."""
+    d = geo.inverse(truth) @ estimate
+    return float(np.linalg.norm(d[:3, 3])), float(np.degrees(geo.rotation_angle(d)))

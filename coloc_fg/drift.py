@@ -1,0 +1,87 @@
+"""How a headset's tracking frame drifts against the room: the random walks of SLAM.
+
+One home for the drift's variance: the simulator draws its drift from it
+(:mod:`coloc_fg.sim.headset`), and the estimators weigh their measurements against it
+(:mod:`coloc_fg.backends`, :mod:`coloc_fg.calibration.graph`). Over a time ``dt`` [s] in which
+the eye walks ``ds`` [m]:
+
+- position: a random walk per axis, variance ``pos_rw_per_sqrt_s^2 dt + pos_rw_per_sqrt_m^2 ds``
+  horizontally, ``vertical_factor^2`` times that vertically;
+- yaw: a random walk, variance ``yaw_rw_per_sqrt_s^2 dt + yaw_rw_per_sqrt_m^2 ds`` (degrees in
+  the parameters, radians in the variances).
+
+SLAM's yaw error turns the map about the user's eye, not about the tracking origin, so in the
+alignment ``world_T_track`` a yaw change moves the translation too (:meth:`DriftModel.lever`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from .geometry import FloatArray
+
+
+@dataclass(frozen=True)
+class DriftModel:
+    """Random-walk drift of a level alignment [m, s, deg]; see the module docstring."""
+
+    pos_rw_per_sqrt_s: float = 0.001  #: position random walk over time [m/sqrt(s)]
+    pos_rw_per_sqrt_m: float = 0.004  #: position random walk over distance [m/sqrt(m)]
+    yaw_rw_per_sqrt_s_deg: float = 0.01  #: yaw random walk over time [deg/sqrt(s)]
+    yaw_rw_per_sqrt_m_deg: float = 0.05  #: yaw random walk over distance [deg/sqrt(m)]
+    vertical_factor: float = 0.3  #: vertical position drift relative to horizontal
+
+    def __post_init__(self) -> None:
+        for name, value in self.__dict__.items():
+            if not math.isfinite(value) or value < 0:
+                raise ValueError(f"{name} must be finite and >= 0, got {value}")
+
+    def position_variance(self, dt: ArrayLike, ds: ArrayLike) -> FloatArray:
+        """Horizontal position variance per axis [m^2] over ``dt`` [s] and ``ds`` [m]."""
+        return self.pos_rw_per_sqrt_s**2 * dt + self.pos_rw_per_sqrt_m**2 * ds
+
+    def yaw_variance(self, dt: ArrayLike, ds: ArrayLike) -> FloatArray:
+        """Yaw variance [rad^2] over ``dt`` [s] and ``ds`` [m]."""
+        return np.radians(self.yaw_rw_per_sqrt_s_deg) ** 2 * dt \
+            + np.radians(self.yaw_rw_per_sqrt_m_deg) ** 2 * ds
+
+    def variances(self, dt: float, ds: float) -> FloatArray:
+        """Variances of (x, y, z, yaw) over ``dt`` [s] and ``ds`` [m], each alone."""
+        p = self.position_variance(dt, ds)
+        return np.array([p, p, p * self.vertical_factor**2, self.yaw_variance(dt, ds)])
+
+    def lever(self, cam_xyz: FloatArray) -> FloatArray:
+        """How the alignment's translation (in the track frame) moves per radian of yaw drift:
+        the map turns about the eye, so a yaw change d moves the translation by
+        d * (c_y, -c_x, 0), c = the eye in the track frame."""
+        return np.array([cam_xyz[1], -cam_xyz[0], 0.0])
+
+    def covariance_xyzyaw(self, dt: float, ds: float, yaw: float, cam_xyz: FloatArray
+                          ) -> FloatArray:
+        """Covariance (4, 4) of (x, y, z, yaw) of ``world_T_track`` (translation in the world)
+        over ``dt`` and ``ds``, with the yaw-translation coupling of :meth:`lever`."""
+        var = self.variances(dt, ds)
+        c, s = math.cos(yaw), math.sin(yaw)
+        u = self.lever(cam_xyz)
+        j = np.array([c * u[0] - s * u[1], s * u[0] + c * u[1], 0.0])
+        q = np.diag(var)
+        q[:3, :3] += var[3] * np.outer(j, j)
+        q[:3, 3] = q[3, :3] = var[3] * j
+        return q
+
+    def covariance_tangent(self, dt: float, ds: float, cam_xyz: FloatArray,
+                           level_sigma_rad: float) -> FloatArray:
+        """The same as a Pose3 tangent covariance (6, 6), order (rx, ry, rz, tx, ty, tz), in
+        the alignment's own (track) frame; roll and pitch held by ``level_sigma_rad``."""
+        var = self.variances(dt, ds)
+        u = self.lever(cam_xyz)
+        q = np.zeros((6, 6))
+        q[0, 0] = q[1, 1] = level_sigma_rad**2
+        q[2, 2] = var[3]
+        q[3:, 3:] = np.diag(var[:3]) + var[3] * np.outer(u, u)
+        q[2, 3:] = q[3:, 2] = var[3] * u
+        return q + 1e-14 * np.eye(6)

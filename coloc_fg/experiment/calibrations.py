@@ -1,0 +1,90 @@
+"""The calibration step of a simulated run: every user's separate calibration recording,
+calibrated by every method of ``calibration.compare``, and the calibration the sessions use.
+
+The clock offset the pair methods use is estimated once per recording (cross-correlation),
+the same for all of them; the graph estimates its own.
+"""
+
+from __future__ import annotations
+
+from ..calibration import (
+    CalibrationMethod,
+    CalibrationResult,
+    calibrate,
+    calibrate_users,
+    estimate_clock_offset,
+)
+from ..config import ExperimentConfig, ScenarioSpec
+from ..geometry import FloatArray
+from ..sim import SimConfig, simulate
+from ..sim.scenario import CALIBRATION, Scenario, SimUser
+from .rows import CalibrationRow
+
+Calibration = tuple[FloatArray, float]  #: body_T_eye and the clock offset [s] a session uses
+
+
+def _recordings(cfg: ExperimentConfig, sc: Scenario, seed: int, run: int) -> list[SimUser]:
+    """Each user's 60 s calibration recording: the same rigid body, a separate session."""
+    cal_cfg = SimConfig(rate_hz=cfg.rate_hz, duration_s=cfg.calibration.duration_s,
+                        walk=cfg.walk, headset=cfg.headset, mocap=cfg.mocap)
+    return [simulate(CALIBRATION, cal_cfg, seed=seed, run=1000 * run + i + 1,
+                     body_T_eye=[user.truth.body_T_eye]).users[0]
+            for i, user in enumerate(sc.users)]
+
+
+def _calibrate_all(cfg: ExperimentConfig, recordings: list[SimUser],
+                   methods: list[CalibrationMethod]) -> list[dict[str, CalibrationResult]]:
+    """Per user, the result of every method."""
+    joint = None
+    if CalibrationMethod.GRAPH in methods and len(recordings) > 1 \
+            and cfg.calibration.shared_clock_offset:
+        joint = calibrate_users([(r.headset.track_T_eye, r.mocap.trajectory("capture"))
+                                 for r in recordings], shared_clock_offset=True)
+    out = []
+    for i, rec in enumerate(recordings):
+        headset, reference = rec.headset.track_T_eye, rec.mocap.trajectory("capture")
+        offset = (estimate_clock_offset(headset, reference)
+                  if any(m.uses_pairs for m in methods) else None)
+        results = {}
+        for method in methods:
+            if method == CalibrationMethod.GRAPH:
+                results[method] = joint[i] if joint is not None else calibrate(
+                    headset, reference, method)
+            else:
+                results[method] = calibrate(headset, reference, method, clock_offset_s=offset)
+        out.append(results)
+    return out
+
+
+def calibrate_run(cfg: ExperimentConfig, spec: ScenarioSpec, sc: Scenario, seed: int,
+                  run: int, run_id: int) -> tuple[list[Calibration], list[CalibrationRow]]:
+    """Per user: the calibration the session uses, and the rows of the comparison."""
+    chosen_method = cfg.calibration.method
+    methods = list(dict.fromkeys(
+        [*cfg.calibration.compare,
+         *([chosen_method] if chosen_method != "truth" else [])]))
+    truth_offset = cfg.mocap.clock_offset_s
+    if not methods:
+        return [(u.truth.body_T_eye, truth_offset) for u in sc.users], []
+    rows = []
+    chosen = []
+    per_user = _calibrate_all(cfg, _recordings(cfg, sc, seed, run), methods)
+    for user, results in zip(sc.users, per_user, strict=True):
+        for method, res in results.items():
+            if method not in cfg.calibration.compare:
+                continue
+            t_err, r_err = res.errors(user.truth.body_T_eye)
+            for metric, value, unit in (
+                ("calib_translation_error", t_err, "m"),
+                ("calib_rotation_error", r_err, "deg"),
+                ("clock_offset_error", 1000 * (res.clock_offset_s - truth_offset), "ms"),
+            ):
+                rows.append(CalibrationRow(cfg.experiment, spec.name, run_id, user.name,
+                                           str(method), metric, value, unit))
+        if chosen_method == "truth":
+            chosen.append((user.truth.body_T_eye, truth_offset))
+        else:
+            best = results[chosen_method]
+            chosen.append((best.body_T_eye, best.clock_offset_s))
+    return chosen, rows
+

@@ -1,0 +1,78 @@
+"""The tidy rows an experiment produces, and their CSV files.
+
+``results.csv``: one row per (scenario, run, user, strategy, metric):
+``experiment,scenario,run,user,strategy,metric,value,unit``.
+``calibration.csv``: one row per (scenario, run, user, calibration method, metric):
+``experiment,scenario,run,user,method,metric,value,unit``.
+Values are written with full float precision (``repr``), so reading them back gives the very
+same numbers.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from dataclasses import astuple, dataclass
+from pathlib import Path
+
+from ..errors import FormatError
+
+COLUMNS = ("experiment", "scenario", "run", "user", "strategy", "metric", "value", "unit")
+CALIBRATION_COLUMNS = ("experiment", "scenario", "run", "user", "method", "metric", "value",
+                       "unit")
+
+
+@dataclass(frozen=True)
+class Row:
+    """One metric of one user's session under one strategy."""
+
+    experiment: str
+    scenario: str
+    run: int
+    user: str
+    strategy: str  #: the strategy's column label
+    metric: str
+    value: float
+    unit: str
+
+
+@dataclass(frozen=True)
+class CalibrationRow:
+    """One figure of one user's calibration by one method."""
+
+    experiment: str
+    scenario: str
+    run: int
+    user: str
+    method: str
+    metric: str
+    value: float
+    unit: str
+
+
+def rows_csv(rows: list[Row] | list[CalibrationRow], columns: tuple[str, ...]) -> str:
+    """The rows as CSV text with a header."""
+    out = io.StringIO(newline="")
+    w = csv.writer(out, lineterminator="\r\n")
+    w.writerow(columns)
+    for r in rows:
+        values = astuple(r)
+        w.writerow([*values[:6], repr(float(values[6])), values[7]])
+    return out.getvalue()
+
+
+def read_rows(path: Path, kind: type[Row] | type[CalibrationRow]) -> list:
+    """Rows written by :func:`rows_csv` (``kind`` is :class:`Row` or :class:`CalibrationRow`)."""
+    columns = COLUMNS if kind is Row else CALIBRATION_COLUMNS
+    with path.open(newline="") as f:
+        reader = csv.reader(f)
+        if tuple(next(reader, ())) != columns:
+            raise FormatError(path, f"expected the header {','.join(columns)}", line=1)
+        rows = []
+        for line, r in enumerate(reader, start=2):
+            try:
+                rows.append(kind(r[0], r[1], int(r[2]), r[3], r[4], r[5], float(r[6]), r[7]))
+            except (IndexError, ValueError):
+                raise FormatError(path, f"expected {len(columns)} fields: "
+                                  f"{','.join(columns)}", line=line) from None
+        return rows

@@ -1,0 +1,34 @@
+"""The built-in defaults give the same results, row for row, as the stored ones (made by the
+code before the architecture refactor; see tests/data/default_run/README.md)."""
+
+import csv
+import importlib.metadata
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+GOLDEN = ROOT / "tests" / "data" / "default_run"
+
+
+def _rows(path: Path) -> list[list[str]]:
+    with path.open(newline="") as f:
+        return list(csv.reader(f))
+
+
+def _versions() -> str:
+    lines = (GOLDEN / "versions.txt").read_text().splitlines()
+    now = [f"{line.split()[0]} {importlib.metadata.version(line.split()[0])}" for line in lines]
+    return f"made with: {', '.join(lines)}; installed: {', '.join(now)}"
+
+
+def test_default_run_is_identical_row_for_row(tmp_path):
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "coloc_fg.cli", "run", "--out", str(out),
+                           "--quiet"], capture_output=True, text=True, timeout=1200, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr
+    for name in ("results.csv", "calibration.csv"):
+        want, got = _rows(GOLDEN / name), _rows(out / name)
+        assert len(got) == len(want), f"{name}: {len(got)} rows, expected {len(want)}"
+        for i, (w, g) in enumerate(zip(want, got, strict=True)):
+            assert g == w, f"{name} row {i}: {g} != {w} ({_versions()})"

@@ -1,0 +1,1 @@
+"""Example coloc-fg plug-ins (see pyproject.toml for their entry points)."""
