@@ -16,9 +16,9 @@ from pathlib import Path
 
 from .alignment import AlignMode
 from .calibration import CalibrationMethod, calibrate, load_calibration, save_calibration
-from .config import load_config
+from .config import dump_config, load_config
 from .errors import ColocError, ConfigError
-from .experiment import plan, run_experiment, write_outputs
+from .experiment import CellStore, plan, run_experiment, write_outputs
 from .io import read_trajectory
 from .io.qtm_rt import QtmEmulator
 from .metrics import ate
@@ -138,34 +138,46 @@ def _add_run(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--force", action="store_true",
                    help="replace the results in an --out folder made by coloc-fg (only the "
                    "files it wrote there)")
+    p.add_argument("--resume", action="store_true",
+                   help="finish an interrupted run in --out: reuse the cells it finished, "
+                   "compute the rest (the same config)")
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     p.set_defaults(func=_cmd_run)
 
 
 def _cmd_run(args: argparse.Namespace) -> int:
     cfg = load_config(args.config, args.set)
-    folder = OutputFolder.open(Path(args.out or f"results/{cfg.experiment}"), force=args.force)
+    folder = OutputFolder.open(Path(args.out or f"results/{cfg.experiment}"), force=args.force,
+                               resume=args.resume)
+    cells = plan(cfg)
     try:
+        folder.begin(dump_config(cfg))
         bar = None
         if not args.quiet and sys.stderr.isatty():
             from tqdm import tqdm
 
-            bar = tqdm(total=len(plan(cfg)), unit="cell", file=sys.stderr)
+            bar = tqdm(total=len(cells), unit="cell", file=sys.stderr)
 
         def progress(cell, result) -> None:
             if bar is not None:
                 bar.set_description(cell.label)
                 bar.update(1)
 
-        result = run_experiment(cfg, on_cell=progress)
+        result = run_experiment(cfg, on_cell=progress, store=CellStore(folder))
         if bar is not None:
             bar.close()
         tables = write_outputs(folder.staging, cfg, result.rows, result.calibration_rows,
                                result.figures)
         written = folder.publish()
     except BaseException:
-        folder.abandon()
+        kept = folder.abandon()
+        if kept:
+            print(f"coloc-fg: {kept} of {len(cells)} cells finished are kept in {folder.path}; "
+                  "run the same command with --resume to finish", file=sys.stderr)
         raise
+    if result.reused:
+        print(f"resumed: {result.reused} of {len(cells)} cells reused from {folder.path}",
+              file=sys.stderr)
     print(tables)
     print(f"wrote {len(result.rows)} rows; files: " + ", ".join(str(f) for f in written))
     return 0

@@ -11,11 +11,13 @@ Rules (each refusal is a :class:`~coloc_fg.errors.OutputError`, before anything 
 - ``.``, the working folder's parents, the home folder (and its parents) and ``/`` are refused
   whatever they hold, and so is a path that names an existing file.
 
-While a run is going, its finished cells and staged outputs live in the hidden ``.partial``
-folder inside the results folder; :meth:`OutputFolder.publish` moves the outputs into place
-(each file atomically, ``results.csv`` last) when the run has finished, so a folder shows
-results only once they are complete. Files and folders get the user's normal permissions
-(``0666``/``0777`` less the umask).
+While a run is going, what it is (``run.yaml``, the resolved config), its finished cells
+(``cells/<key>/``, each written atomically when the cell ends) and its staged outputs live in
+the hidden ``.partial`` folder inside the results folder; :meth:`OutputFolder.publish` moves
+the outputs into place (each file atomically, ``results.csv`` last) when the run has finished,
+so a folder shows results only once they are complete. An interrupted run keeps its finished
+cells, and ``--resume`` (the same config) computes only the others. Files and folders get the
+user's normal permissions (``0666``/``0777`` less the umask).
 """
 
 from __future__ import annotations
@@ -32,6 +34,8 @@ from .version import __version__
 MARKER = ".coloc-fg"
 PARTIAL = ".partial"
 RESULTS = "results.csv"
+RUN = "run.yaml"
+CELLS = "cells"
 
 
 def _umask() -> int:
@@ -73,10 +77,11 @@ def refusal(path: Path) -> str | None:
 class OutputFolder:
     """A results folder of coloc-fg's; open one with :meth:`open`."""
 
-    def __init__(self, path: Path, created: bool, manifest: list[str]):
+    def __init__(self, path: Path, created: bool, manifest: list[str], resume: bool = False):
         self.path = path
         self.created = created  #: this process made the folder
         self.manifest = manifest  #: files coloc-fg wrote here (relative paths)
+        self.resume = resume  #: reuse the finished cells of an interrupted run
 
     # --- opening ---------------------------------------------------------------------------
 
@@ -97,6 +102,8 @@ class OutputFolder:
         manifest = cls._read_manifest(p) if not created else []
         finished = (p / RESULTS).is_file()
         partial = (p / PARTIAL).is_dir()
+        if force and resume:
+            raise OutputError("--force starts over and --resume continues: give one of them")
         if not (force or resume):
             if finished:
                 raise OutputError(f"--out {path}: already holds {RESULTS}; choose another "
@@ -104,8 +111,11 @@ class OutputFolder:
             if partial:
                 raise OutputError(f"--out {path}: holds an interrupted run; pass --resume to "
                                   "finish it or --force to start over")
+        if resume and finished and not partial:
+            raise OutputError(f"--out {path}: holds a finished run, nothing to resume; pass "
+                              "--force to run it again")
         p.mkdir(parents=True, exist_ok=True)
-        folder = cls(p, created, manifest)
+        folder = cls(p, created, manifest, resume)
         if force and partial:
             shutil.rmtree(p / PARTIAL)
         folder._write_manifest()
@@ -129,6 +139,51 @@ class OutputFolder:
     def _write_manifest(self) -> None:
         data = {"written_by": f"coloc-fg {__version__}", "files": sorted(set(self.manifest))}
         atomic_write(self.path / MARKER, (json.dumps(data, indent=1) + "\n").encode())
+
+    # --- the run and its cells ---------------------------------------------------------------
+
+    def begin(self, description: str) -> None:
+        """Record what this run is (its resolved config). Resuming, an interrupted run of
+        another description is refused; otherwise an earlier one's cells are dropped."""
+        partial = self.path / PARTIAL
+        run = partial / RUN
+        if run.is_file() and run.read_text(encoding="utf-8") != description:
+            if self.resume:
+                raise OutputError(f"--resume: {self.path} holds an interrupted run of another "
+                                  f"config (see {run}); pass --force to start over or name "
+                                  "another --out")
+            shutil.rmtree(partial / CELLS, ignore_errors=True)
+        partial.mkdir(exist_ok=True)
+        atomic_write(run, description.encode())
+
+    def finished_cells(self) -> list[str]:
+        """Keys of the cells finished so far (by this run or an interrupted one)."""
+        cells = self.path / PARTIAL / CELLS
+        return sorted(c.name for c in cells.iterdir()
+                      if c.is_dir() and not c.name.startswith(".")) if cells.is_dir() else []
+
+    def read_cell(self, key: str) -> dict[str, bytes] | None:
+        """A finished cell's files by name, or None."""
+        cell = self.path / PARTIAL / CELLS / key
+        if not cell.is_dir():
+            return None
+        return {f.name: f.read_bytes() for f in cell.iterdir() if f.is_file()}
+
+    def write_cell(self, key: str, files: dict[str, bytes]) -> None:
+        """Keep a finished cell's files, atomically (a hidden folder renamed into place)."""
+        cells = self.path / PARTIAL / CELLS
+        cells.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=f".{key}.", dir=cells))
+        try:
+            os.chmod(tmp, 0o777 & ~_umask())
+            for name, data in files.items():
+                (tmp / name).write_bytes(data)
+            if (cells / key).exists():  # the same cell, finished again: the same files
+                shutil.rmtree(cells / key)
+            os.rename(tmp, cells / key)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
 
     # --- staging and publishing -------------------------------------------------------------
 
@@ -165,12 +220,19 @@ class OutputFolder:
         shutil.rmtree(self.path / PARTIAL, ignore_errors=True)
         return written
 
-    def abandon(self) -> None:
-        """After a failed or interrupted run: drop the staged outputs; a folder this process
-        made and that holds nothing else is removed again."""
-        shutil.rmtree(self.path / PARTIAL / "out", ignore_errors=True)
+    def abandon(self) -> int:
+        """After a failed or interrupted run: drop the staged outputs and half-written cells,
+        keep the finished cells (for ``--resume``); with none, drop ``.partial``, and a folder
+        this process made that holds nothing else. Returns how many cells are kept."""
         partial = self.path / PARTIAL
-        if partial.is_dir() and not any(partial.iterdir()):
-            partial.rmdir()
+        shutil.rmtree(partial / "out", ignore_errors=True)
+        cells = partial / CELLS
+        if cells.is_dir():
+            for tmp in cells.glob(".*"):
+                shutil.rmtree(tmp, ignore_errors=True)
+        kept = len(self.finished_cells())
+        if not kept:
+            shutil.rmtree(partial, ignore_errors=True)
         if self.created and [f.name for f in self.path.iterdir()] == [MARKER]:
             shutil.rmtree(self.path)
+        return kept

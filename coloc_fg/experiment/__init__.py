@@ -9,8 +9,8 @@ frames from the first TRACK on (:mod:`.evaluate` lists them).
 
 Modules, in the order of the work: :mod:`.plan` (the cells of a config), :mod:`.cell` (running
 one), :mod:`.calibrations` (its calibration step), :mod:`.evaluate` (its metrics),
-:mod:`.rows` (the tidy rows and their CSV), :mod:`.report` (tables and output files),
-:mod:`.figures`.
+:mod:`.rows` (the tidy rows and their CSV), :mod:`.store` (finished cells kept for
+``--resume``), :mod:`.report` (tables and output files), :mod:`.figures`.
 """
 
 from __future__ import annotations
@@ -23,6 +23,7 @@ from .cell import CellResult, run_cell
 from .plan import Cell, CellKind, plan
 from .report import format_tables, write_outputs
 from .rows import CALIBRATION_COLUMNS, COLUMNS, CalibrationRow, Row
+from .store import CellStore
 
 
 @dataclass
@@ -32,6 +33,7 @@ class ExperimentResult:
     rows: list[Row] = field(default_factory=list)
     calibration_rows: list[CalibrationRow] = field(default_factory=list)
     figures: dict[str, bytes] = field(default_factory=dict)  #: scenario -> PNG
+    reused: int = 0  #: cells taken from a store (finished by an interrupted run)
 
     def add(self, cell: Cell, result: CellResult) -> None:
         self.rows.extend(result.rows)
@@ -41,12 +43,19 @@ class ExperimentResult:
 
 
 def run_experiment(cfg: ExperimentConfig,
-                   on_cell: Callable[[Cell, CellResult], None] | None = None
-                   ) -> ExperimentResult:
-    """Every cell of ``cfg``, one after another; ``on_cell`` sees each as it finishes."""
+                   on_cell: Callable[[Cell, CellResult], None] | None = None,
+                   store: CellStore | None = None) -> ExperimentResult:
+    """Every cell of ``cfg``, one after another; ``on_cell`` sees each as it finishes. With a
+    ``store``, a cell it holds is taken from it, and every cell run is kept in it."""
     out = ExperimentResult()
     for cell in plan(cfg):
-        result = run_cell(cell)
+        result = store.load(cell) if store is not None else None
+        if result is not None:
+            out.reused += 1
+        else:
+            result = run_cell(cell)
+            if store is not None:
+                store.save(cell, result)
         out.add(cell, result)
         if on_cell is not None:
             on_cell(cell, result)
@@ -54,5 +63,5 @@ def run_experiment(cfg: ExperimentConfig,
 
 
 __all__ = ["CALIBRATION_COLUMNS", "COLUMNS", "CalibrationRow", "Cell", "CellKind",
-           "CellResult", "ExperimentResult", "Row", "format_tables", "plan", "run_cell",
-           "run_experiment", "write_outputs"]
+           "CellResult", "CellStore", "ExperimentResult", "Row", "format_tables", "plan",
+           "run_cell", "run_experiment", "write_outputs"]

@@ -61,18 +61,23 @@ def rows_csv(rows: list[Row] | list[CalibrationRow], columns: tuple[str, ...]) -
     return out.getvalue()
 
 
-def read_rows(path: Path, kind: type[Row] | type[CalibrationRow]) -> list:
-    """Rows written by :func:`rows_csv` (``kind`` is :class:`Row` or :class:`CalibrationRow`)."""
+def parse_rows(text: str, kind: type[Row] | type[CalibrationRow], where: str | Path) -> list:
+    """Rows written by :func:`rows_csv` (``kind`` is :class:`Row` or :class:`CalibrationRow`);
+    errors name ``where``."""
     columns = COLUMNS if kind is Row else CALIBRATION_COLUMNS
-    with path.open(newline="") as f:
-        reader = csv.reader(f)
-        if tuple(next(reader, ())) != columns:
-            raise FormatError(path, f"expected the header {','.join(columns)}", line=1)
-        rows = []
-        for line, r in enumerate(reader, start=2):
-            try:
-                rows.append(kind(r[0], r[1], int(r[2]), r[3], r[4], r[5], float(r[6]), r[7]))
-            except (IndexError, ValueError):
-                raise FormatError(path, f"expected {len(columns)} fields: "
-                                  f"{','.join(columns)}", line=line) from None
-        return rows
+    reader = csv.reader(io.StringIO(text, newline=""))
+    if tuple(next(reader, ())) != columns:
+        raise FormatError(where, f"expected the header {','.join(columns)}", line=1)
+    rows = []
+    for line, r in enumerate(reader, start=2):
+        try:
+            rows.append(kind(r[0], r[1], int(r[2]), r[3], r[4], r[5], float(r[6]), r[7]))
+        except (IndexError, ValueError):
+            raise FormatError(where, f"expected {len(columns)} fields: {','.join(columns)}",
+                              line=line) from None
+    return rows
+
+
+def read_rows(path: Path, kind: type[Row] | type[CalibrationRow]) -> list:
+    """:func:`parse_rows` of a file."""
+    return parse_rows(path.read_text(encoding="utf-8"), kind, path)
