@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import signal
 import sys
 import threading
@@ -20,7 +21,7 @@ from .config import dump_config, load_config
 from .errors import ColocError, ConfigError
 from .experiment import CellStore, plan, run_experiment, write_outputs
 from .io import read_trajectory
-from .io.qtm_rt import QtmEmulator
+from .io.qtm_emulator import QtmEmulator
 from .metrics import ate
 from .output_folder import OutputFolder
 from .sim.report import print_table, simulate_protocol_report
@@ -50,13 +51,17 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
                    help="REF is a mocap body and EST a headset: compare EST with the eye pose "
                    "the mocap implies (body_T_eye and clock offset of coloc-fg calibrate); "
                    "with --align none the calibration's room alignment is applied to EST")
+    p.add_argument("--normalize-quaternions", action="store_true",
+                   help="accept quaternions whose norm is not 1 (within 1e-3) and normalise "
+                   "them (default: an error naming the line)")
     p.add_argument("--json", action="store_true", help="print one JSON object")
     p.set_defaults(func=_cmd_eval)
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
-    ref = read_trajectory(args.ref, args.ref_format)
-    est = read_trajectory(args.est, args.est_format)
+    options = {"normalize": True} if args.normalize_quaternions else {}
+    ref = read_trajectory(args.ref, args.ref_format, **options)
+    est = read_trajectory(args.est, args.est_format, **options)
     if args.calibration:
         cal = load_calibration(args.calibration)
         # the eye pose the mocap implies, on the headset's clock
@@ -65,6 +70,10 @@ def _cmd_eval(args: argparse.Namespace) -> int:
             est = est.premultiply(cal.world_T_track, parent=ref.parent)
     res = ate(ref, est, align=args.align, t_max_diff=args.t_max_diff, t_offset=args.t_offset,
               association=args.association)
+    figures = [v for v in res.summary().values() if isinstance(v, float)]
+    if not all(math.isfinite(v) for v in figures):
+        raise ColocError(f"the errors of {args.est} against {args.ref} are not finite: the "
+                         "values overflow; check the files' units")
     if args.json:
         out = {"ref": args.ref, "est": args.est, **res.summary()}
         out["transform"] = res.transform.tolist()
@@ -205,6 +214,13 @@ def _add_replay(sub: argparse._SubParsersAction) -> None:
 def _cmd_replay(args: argparse.Namespace) -> int:
     import asyncio
 
+    if not 0 <= args.port <= 65535:
+        raise ConfigError(f"--port {args.port}: expected a TCP port, 0-65535 (0: any free one)")
+    if args.speed < 0 or not math.isfinite(args.speed):
+        raise ConfigError(f"--speed {args.speed}: expected 0 (as fast as the client reads) or "
+                          "a positive factor of real time")
+    if args.rate_hz is not None and not 0 < args.rate_hz <= 10000:
+        raise ConfigError(f"--rate-hz {args.rate_hz}: expected a frame rate in (0, 10000] Hz")
     trajs = [read_trajectory(path, args.format) for path in args.recording]
     names = args.body or [t.child for t in trajs]
     if len(names) != len(trajs) or len(set(names)) != len(names):
@@ -302,7 +318,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         return int(args.func(args))
     except ColocError as exc:
-        print(f"coloc-fg: error: {exc}", file=sys.stderr)
+        print(f"coloc-fg: error: {' '.join(str(exc).split())}", file=sys.stderr)
         return 2
     except KeyboardInterrupt as exc:
         signum = exc.signum if isinstance(exc, Interrupted) else signal.SIGINT

@@ -11,6 +11,7 @@ from __future__ import annotations
 import dataclasses
 import re
 import typing
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -20,8 +21,8 @@ import yaml
 
 from .calibration import CalibrationMethod
 from .errors import ConfigError
-from .io import references as reference_kinds
 from .params import build_dataclass, to_plain
+from .recordings import RecordingSpec
 from .sharing import Network
 from .sim.headset import HeadsetModel
 from .sim.mocap import MocapModel
@@ -51,11 +52,12 @@ class ScenarioSpec:
                 raise ValueError(f"scenario {self.name!r} needs a motion (one of "
                                  f"{', '.join(typing.get_args(Motion))})")
             object.__setattr__(self, "motion", self.name)
-        for key in ("runs", "repetitions", "users", "cycles"):
-            if getattr(self, key) < 1:
-                raise ValueError(f"{key} must be >= 1, got {getattr(self, key)}")
-        if self.duration_s is not None and not self.duration_s > 10.0:
-            raise ValueError(f"duration_s must be > 10 s, got {self.duration_s}")
+        for key, most in (("runs", 1000), ("repetitions", 1000), ("users", 100),
+                          ("cycles", 1000)):
+            if not 1 <= getattr(self, key) <= most:
+                raise ValueError(f"{key} must be in 1-{most}, got {getattr(self, key)}")
+        if self.duration_s is not None and not 10.0 < self.duration_s <= 4 * 3600.0:
+            raise ValueError(f"duration_s must be in (10, 14400] s, got {self.duration_s}")
 
 
 @dataclass(frozen=True)
@@ -84,8 +86,8 @@ class CalibrationSpec:
     shared_clock_offset: bool = False
 
     def __post_init__(self) -> None:
-        if not self.duration_s >= 10.0:
-            raise ValueError(f"duration_s must be >= 10 s, got {self.duration_s}")
+        if not 10.0 <= self.duration_s <= 4 * 3600.0:
+            raise ValueError(f"duration_s must be in [10, 14400] s, got {self.duration_s}")
 
 
 @dataclass(frozen=True)
@@ -103,73 +105,14 @@ class MetricsSpec:
     perceptible_rotation_deg: float = 1.0  #: ... or above this [deg]
     jitter_cutoff_hz: float = 10.0  #: jitter = RMS of the displayed position above this
 
-
-@dataclass(frozen=True)
-class FileSpec:
-    """A recorded file: its path (relative to the config file) and reader format."""
-
-    path: str
-    format: str
-    options: dict[str, Any] = field(default_factory=dict)  #: extra reader arguments
-
-
-@dataclass(frozen=True)
-class ReferenceSpec:
-    """A recorded reference read by a reference kind: ``mocap`` (built in: a trajectory file
-    of the body, ``options: {format: ..., latency_ms: ...}``) or one a package registers under
-    the entry-point group ``coloc_fg.references``. Its stamps are as recorded, on the
-    reference's clock."""
-
-    kind: str
-    path: str  #: relative to the config file
-    options: dict[str, Any] = field(default_factory=dict)  #: the kind's reader arguments
-
     def __post_init__(self) -> None:
-        if self.kind not in reference_kinds:
-            raise ValueError(f"kind: unknown reference kind {self.kind!r}; known: "
-                             f"{', '.join(reference_kinds.names())}")
-
-
-@dataclass(frozen=True)
-class RecordingSpec:
-    """One user's recorded session: what the headset tracked and what the reference saw.
-
-    The reference is either ``mocap`` (a trajectory file of the body, capture stamps; arrival
-    stamps come from ``mocap_arrival``, the same stream stamped when it was received, e.g. a
-    bag's record time, or are capture + ``latency_ms``) or ``reference`` (any reference kind,
-    :class:`ReferenceSpec`). ``calibration_headset`` with ``calibration_mocap`` or
-    ``calibration_reference`` name a separate calibration recording of the same rig; without
-    them the session's own data is calibrated.
-    """
-
-    name: str
-    headset: FileSpec
-    mocap: FileSpec | None = None
-    mocap_arrival: FileSpec | None = None
-    latency_ms: float = 0.0
-    reference: ReferenceSpec | None = None
-    calibration_headset: FileSpec | None = None
-    calibration_mocap: FileSpec | None = None
-    calibration_reference: ReferenceSpec | None = None
-
-    def __post_init__(self) -> None:
-        if (self.mocap is None) == (self.reference is None):
-            raise ValueError("give the reference as either mocap or reference (one of them)")
-        if self.mocap_arrival is not None and self.mocap is None:
-            raise ValueError("mocap_arrival goes with mocap")
-        calibration_refs = sum(r is not None for r in (self.calibration_mocap,
-                                                       self.calibration_reference))
-        if calibration_refs > 1 or (self.calibration_headset is None) != (calibration_refs == 0):
-            raise ValueError("give calibration_headset with one of calibration_mocap or "
-                             "calibration_reference, or none of them")
-        if self.latency_ms < 0:
-            raise ValueError(f"latency_ms must be >= 0, got {self.latency_ms}")
-
-    def files(self) -> dict[str, FileSpec | ReferenceSpec]:
-        """The recording's files by key (each has a ``path``)."""
-        keys = ("headset", "mocap", "mocap_arrival", "reference", "calibration_headset",
-                "calibration_mocap", "calibration_reference")
-        return {k: getattr(self, k) for k in keys if getattr(self, k) is not None}
+        for name in ("perceptible_translation_m", "perceptible_rotation_deg",
+                     "jitter_cutoff_hz"):
+            if not getattr(self, name) > 0:
+                raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+        if not self.jitter_cutoff_hz < 30.0:
+            raise ValueError(f"jitter_cutoff_hz must be below 30 Hz (half the lowest headset "
+                             f"rate), got {self.jitter_cutoff_hz}")
 
 
 def _guided_walk() -> WalkParams:
@@ -227,6 +170,8 @@ class ExperimentConfig:
                              f"'.'; it names the results folder), got {self.experiment!r}")
         if not self.seeds:
             raise ValueError("seeds must list at least one seed")
+        if any(seed < 0 for seed in self.seeds) or len(set(self.seeds)) != len(self.seeds):
+            raise ValueError(f"seeds: expected distinct integers >= 0, got {self.seeds}")
         if not (self.scenarios or self.recordings) or not self.strategies:
             raise ValueError("strategies, and scenarios or recordings, must not be empty")
         if self.recordings and self.calibration.method == "truth":
@@ -254,6 +199,13 @@ class ExperimentConfig:
 # --- loading ------------------------------------------------------------------------------
 
 
+def _yaml_problem(exc: yaml.YAMLError) -> str:
+    """What a YAML error says, on one line (with the column, for one-line input)."""
+    problem = getattr(exc, "problem", None) or str(exc).splitlines()[0]
+    mark = getattr(exc, "problem_mark", None)
+    return f"{problem} at column {mark.column + 1}" if mark is not None else problem
+
+
 def _parse_override(text: str) -> tuple[list[str], Any]:
     key, sep, raw = text.partition("=")
     if not sep or not key.strip():
@@ -261,7 +213,8 @@ def _parse_override(text: str) -> tuple[list[str], Any]:
     try:
         value = yaml.safe_load(raw)
     except yaml.YAMLError as exc:
-        raise ConfigError(f"--set {text!r}: the value is not valid YAML ({exc})") from None
+        raise ConfigError(f"--set {text!r}: the value is not valid YAML ({_yaml_problem(exc)})"
+                          ) from None
     return key.strip().split("."), value
 
 
@@ -316,6 +269,8 @@ def load_config(path: str | Path | None, overrides: Sequence[str] = ()) -> Exper
             problem = getattr(exc, "problem", None) or str(exc)
             raise ConfigError(f"{p}{line}: not valid YAML ({problem})") from None
         if data is None:
+            warnings.warn(f"{p} holds no settings: running the built-in defaults",
+                          stacklevel=2)
             data = {}
         if not isinstance(data, dict):
             raise ConfigError(f"{p}: expected a mapping of settings at the top level")

@@ -35,6 +35,11 @@ class AssociationError(ColocError, ValueError):
     """Two trajectories could not be matched in time."""
 
 
+class CalibrationError(ColocError, ValueError):
+    """A calibration's inputs cannot give a trustworthy result (the message says why, with
+    numbers)."""
+
+
 class ConfigError(ColocError, ValueError):
     """A configuration value is missing, of the wrong type, or out of range."""
 

@@ -18,6 +18,7 @@ from .errors import TrajectoryError
 from .trajectory import Trajectory
 
 FloatArray = geo.FloatArray
+MIN_SAMPLES = 10
 
 
 @dataclass(frozen=True)
@@ -139,6 +140,10 @@ def estimate_latency(
     if signal not in ("angular_velocity", "speed", "velocity"):
         raise TrajectoryError(f"unknown latency signal {signal!r}: use 'angular_velocity', "
                               "'speed' or 'velocity'")
+    for traj in (reference, delayed):
+        if len(traj) < MIN_SAMPLES:
+            raise TrajectoryError(f"{traj.name} has {len(traj)} samples; latency estimation "
+                                  f"needs at least {MIN_SAMPLES} of each trajectory")
     ref = _clean_for_latency(reference, max_rate_rad_s)
     dly = _clean_for_latency(delayed, max_rate_rad_s)
     t0 = max(ref.stamps[0], dly.stamps[0])

@@ -129,7 +129,12 @@ def build_dataclass(cls: type[T], data: Any, path: str = "") -> T:
     try:
         return cls(**kwargs)
     except (ConfigError, ValueError) as exc:
-        raise ConfigError(f"{path}: {exc}" if path else str(exc)) from None
+        message = str(exc)
+        # "field: ..." from __post_init__ names a key below this one: join the paths
+        head, sep, rest = message.partition(": ")
+        if sep and head in fields:
+            raise ConfigError(f"{prefix}{head}: {rest}") from None
+        raise ConfigError(f"{path}: {message}" if path else message) from None
 
 
 def to_plain(obj: Any) -> Any:

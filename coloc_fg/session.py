@@ -207,7 +207,9 @@ class Session:
                 self.track_T_eye.between(self._calib_start, t),
                 Trajectory(self._capture[window], self._body[window], "world",
                            self.reference.body),
-                self.calibration_method, clock_offset_s=self.clock_offset_s)
+                self.calibration_method, clock_offset_s=self.clock_offset_s,
+                tracked=self.tracked[(self.track_T_eye.stamps >= self._calib_start)
+                                     & (self.track_T_eye.stamps <= t)])
             self.body_T_eye = self.calibration.body_T_eye
             self._samples = self.reference.samples(self.body_T_eye)
             frame = self._frame(frame.index, count, count, new=False)

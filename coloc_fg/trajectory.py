@@ -125,9 +125,10 @@ class Trajectory:
         norms = np.linalg.norm(quat, axis=-1) if quat.size else np.zeros(0)
         if quat.ndim != 2 or quat.shape[-1] != 4:
             raise TrajectoryError(f"quaternions must have shape (N, 4), got {quat.shape}")
-        if np.any(~np.isfinite(norms)) or np.any(norms < 1e-9):
-            bad = int(np.flatnonzero(~(norms >= 1e-9))[0])
-            raise TrajectoryError(f"quaternion {bad} has zero or non-finite norm")
+        bad = ~np.isfinite(norms) | (norms < 1e-9)
+        if np.any(bad):
+            raise TrajectoryError(f"quaternion {int(np.argmax(bad))} has zero or non-finite "
+                                  "norm")
         return cls(np.asarray(stamps, float), geo.from_pos_quat_xyzw(positions, quat),
                    parent, child)
 

@@ -93,3 +93,79 @@ def test_unknown_scenario_is_a_one_line_error(capsys):
     assert main(["simulate", "--scenario", "walk"]) == 2
     err = capsys.readouterr().err
     assert "unknown scenario 'walk'" in err and "line, patrol, circle, multi_user" in err
+
+
+QUAT_1E308 = "0 0 0 0 0 0 0 1\n0.1 0 0 0 1e308 0 0 1\n"
+POS_1E308 = "0 0 0 0 0 0 0 1\n0.1 1e308 0 0 0 0 0 1\n"
+EUROC_Q_1E308 = "#h\n1000,0,0,0,1,0,0,0\n2000,0,0,0,1e308,0,0,0\n"
+
+
+@pytest.mark.parametrize(("content", "fmt", "message"), [
+    (QUAT_1E308, "tum", ":2: quaternion [1e+308, 0.0, 0.0, 1.0] is zero, not finite or "
+     "absurdly large"),
+    (POS_1E308, "tum", ":2: position [1e+308, 0.0, 0.0] m is not finite or beyond +-1e+07 m"),
+    (EUROC_Q_1E308, "euroc", ":3: quaternion"),
+    ("0 0 0 0 0 0 0 1e-5\n0.1 0 0 0 0 0 0 1\n", "tum", ":1: quaternion norm 1e-05 differs "
+     "from 1 by more than 0.001"),
+])
+def test_absurd_values_are_one_line_and_status_2(tmp_path, content, fmt, message):
+    """Regressions: a quaternion of 1e308 raised IndexError; a position of 1e308 printed
+    'rmse inf'; a quaternion of norm 1e-5 was normalised silently."""
+    bad = tmp_path / "bad.txt"
+    bad.write_text(content)
+    good = tmp_path / "good.txt"
+    write_trajectory(good, random_trajectory(0, n=20), "tum")
+    proc = _run_cli("eval", str(good), str(bad), "--est-format", fmt)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1, proc.stderr
+    assert message in proc.stderr and "Traceback" not in proc.stderr
+    assert proc.stdout == ""
+
+
+def test_normalize_quaternions_accepts_them(tmp_path, capsys):
+    bad = tmp_path / "n.txt"
+    bad.write_text("0 0 0 0 0 0 0 1e-5\n0.1 0 0 0 0 0 0 3\n")
+    assert main(["eval", str(bad), str(bad), "--normalize-quaternions", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["rmse_m"] == 0.0
+
+
+@pytest.mark.parametrize(("args", "message"), [
+    (["--port", "70000"], "--port 70000: expected a TCP port, 0-65535"),
+    (["--speed", "-1"], "--speed -1.0: expected 0"),
+    (["--rate-hz", "-10"], "--rate-hz -10.0: expected a frame rate in (0, 10000] Hz"),
+])
+def test_replay_refuses_bad_arguments_in_one_line(tmp_path, args, message):
+    rec = tmp_path / "r.txt"
+    write_trajectory(rec, random_trajectory(0, n=20), "tum")
+    proc = _run_cli("replay", str(rec), "--format", "tum", *args)
+    assert proc.returncode == 2 and proc.stderr.count("\n") == 1
+    assert proc.stderr.startswith(f"coloc-fg: error: {message}")
+
+
+@pytest.mark.parametrize(("sets", "message"), [
+    (["seeds=[-1]"], "seeds: expected distinct integers >= 0, got [-1]"),
+    (["seeds=[0,0]"], "seeds: expected distinct integers >= 0, got [0, 0]"),
+    (["seeds=[0,1"], "the value is not valid YAML (expected ',' or ']'"),
+    (["mocap.dropout_fraction=0.999", "mocap.dropout_mean_s=100",
+      "calibration.compare=[paper]"], "samples; a calibration needs at least 100"),
+    (["mocap.stream_start_s=1000", "calibration.compare=[paper]"],
+     "world_T_user1 has 0 measured samples; a calibration needs at least 100"),
+    (["headset.reloc_per_min=6000", "headset.loss_s=[1000,1000]",
+      "calibration.compare=[paper]"], "of the headset's frames are tracked; a calibration "
+     "needs 50 %"),
+])
+def test_bad_runs_are_one_line_and_status_2(tmp_path, sets, message):
+    args = ["run", "--quiet", "--out", str(tmp_path / "o")]
+    for s in sets:
+        args += ["--set", s]
+    proc = _run_cli(*args)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.count("\n") == 1 and message in proc.stderr, proc.stderr
+    assert not (tmp_path / "o").exists()
+
+
+def test_an_empty_config_says_it_runs_the_defaults(tmp_path):
+    empty = tmp_path / "empty.yaml"
+    empty.write_text("")
+    proc = _run_cli("run", str(empty), "--out", str(tmp_path / "o"), "--set", "seeds=[-1]")
+    assert f"coloc-fg: warning: {empty} holds no settings: running the built-in defaults" \
+        in proc.stderr

@@ -91,7 +91,7 @@ def test_an_unknown_plug_in_name_lists_the_installed_ones(installed, recording, 
     proc = _run(installed, "run", str(recording / "plugins.yaml"), "--out",
                 str(tmp_path / "x"), "--set", "recordings.0.reference.kind=nope")
     assert proc.returncode == 2
-    assert "recordings[0].reference: kind: unknown reference kind 'nope'; known: mocap, " \
+    assert "recordings[0].reference.kind: unknown reference kind 'nope'; known: mocap, " \
            "scored_csv" in proc.stderr
     proc = _run(installed, "run", str(recording / "plugins.yaml"), "--out",
                 str(tmp_path / "x"), "--set", "strategies.1.params.backend=nope")

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import geometry as geo
+from ..errors import ColocError
 from ..factors import RobustLoss, robust_noise
 from .level import LevelFilter, Measurement
 
@@ -34,6 +35,10 @@ class GtsamFixedLag(LevelFilter):
         level_sigma_deg: float = 0.01  #: how tightly roll and pitch are held at zero
 
         def __post_init__(self) -> None:
+            super().__post_init__()
+            if not 0 < self.level_sigma_deg <= 10.0:
+                raise ValueError(f"level_sigma_deg must be in (0, 10] deg, got "
+                                 f"{self.level_sigma_deg}")
             if not 0 < self.keyframe_s <= self.lag_s:
                 raise ValueError("need 0 < keyframe_s <= lag_s")
 
@@ -82,7 +87,11 @@ class GtsamFixedLag(LevelFilter):
     def _flush(self) -> None:
         if self.pending.size() == 0:
             return
-        self.smoother.update(self.pending, self.pending_values, self.pending_stamps)
+        try:
+            self.smoother.update(self.pending, self.pending_values, self.pending_stamps)
+        except RuntimeError as exc:  # gtsam: an ill-posed system (its message spans lines)
+            raise ColocError(f"{self.name}: the smoother failed ({str(exc).split('.')[0]}); "
+                             "check the backend's params") from None
         self.pending = self.g.NonlinearFactorGraph()
         self.pending_values = self.g.Values()
         self.pending_stamps = {}

@@ -134,6 +134,20 @@ class LevelFilter(Backend):
         calibrate_window_s: float = 60.0  #: ... from at most this much recent history [s]
         calibrate_every_s: float = 10.0  #: ... this often [s]
 
+        def __post_init__(self) -> None:
+            for name in ("meas_pos_m", "meas_yaw_deg", "gate_sigma", "calibrate_window_s",
+                         "calibrate_every_s"):
+                if not getattr(self, name) > 0:
+                    raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
+            # a reference that uncertain is none (and gtsam's system becomes singular)
+            if not self.meas_pos_m <= 1.0:
+                raise ValueError(f"meas_pos_m must be at most 1 m, got {self.meas_pos_m}")
+            if not self.meas_yaw_deg <= 90.0:
+                raise ValueError(f"meas_yaw_deg must be at most 90 deg, got "
+                                 f"{self.meas_yaw_deg}")
+            if self.jump_after < 1:
+                raise ValueError(f"jump_after must be >= 1, got {self.jump_after}")
+
     def __init__(self, params=None, drift: DriftModel | None = None):
         super().__init__(params, drift)
         p = self.params

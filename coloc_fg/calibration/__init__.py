@@ -18,15 +18,17 @@ with two unknowns: ``X = body_T_eye`` and ``Z = world_T_track``. The methods
   graph if wanted.
 
 Modules: :mod:`.result` (names and results), :mod:`.pairing`, :mod:`.hand_eye`,
-:mod:`.graph`, :mod:`.calibrate` (by method name), :mod:`.files` (YAML).
+:mod:`.graph`, :mod:`.inputs` (a calibration judges its inputs: pairs, tracking, rotation,
+residual), :mod:`.calibrate` (by method name), :mod:`.files` (YAML).
 """
 
 from .calibrate import calibrate, calibrate_users
 from .files import load_calibration, save_calibration
 from .hand_eye import calibrate_pairs
+from .inputs import CalibrationWarning
 from .pairing import estimate_clock_offset, pair_poses
 from .result import CalibrationMethod, CalibrationResult, offset_error
 
-__all__ = ["CalibrationMethod", "CalibrationResult", "calibrate", "calibrate_pairs",
-           "calibrate_users", "estimate_clock_offset", "load_calibration", "offset_error",
-           "pair_poses", "save_calibration"]
+__all__ = ["CalibrationMethod", "CalibrationResult", "CalibrationWarning", "calibrate",
+           "calibrate_pairs", "calibrate_users", "estimate_clock_offset", "load_calibration",
+           "offset_error", "pair_poses", "save_calibration"]

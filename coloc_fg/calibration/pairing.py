@@ -30,8 +30,9 @@ def pair_poses(
     inside &= (src.stamps[idx] - src.stamps[idx - 1]) <= max_gap_s
     if inside.sum() < 3:
         raise AssociationError(
-            f"only {int(inside.sum())} samples of {world_T_body.name} fall inside the "
-            f"headset recording {track_T_eye.name} (clock offset {clock_offset_s} s)"
+            f"only {int(inside.sum())} of {len(world_T_body)} samples of {world_T_body.name} "
+            f"fall inside the headset recording {track_T_eye.name} (clock offset "
+            f"{clock_offset_s} s); pairing needs at least 3"
         )
     b = src.interpolate(t[inside]).poses
     return t[inside], world_T_body.poses[inside], b

@@ -14,6 +14,7 @@ from ..calibration import (
     calibrate_users,
     estimate_clock_offset,
 )
+from ..calibration.inputs import check_inputs
 from ..config import ExperimentConfig, ScenarioSpec
 from ..geometry import FloatArray
 from ..sim import SimConfig, simulate
@@ -39,19 +40,23 @@ def _calibrate_all(cfg: ExperimentConfig, recordings: list[SimUser],
     if CalibrationMethod.GRAPH in methods and len(recordings) > 1 \
             and cfg.calibration.shared_clock_offset:
         joint = calibrate_users([(r.headset.track_T_eye, r.mocap.trajectory("capture"))
-                                 for r in recordings], shared_clock_offset=True)
+                                 for r in recordings], shared_clock_offset=True,
+                                tracked=[r.headset.tracked for r in recordings])
     out = []
     for i, rec in enumerate(recordings):
         headset, reference = rec.headset.track_T_eye, rec.mocap.trajectory("capture")
+        tracked = rec.headset.tracked
+        check_inputs(headset, reference, tracked)  # before the clock offset is estimated
         offset = (estimate_clock_offset(headset, reference)
                   if any(m.uses_pairs for m in methods) else None)
         results = {}
         for method in methods:
             if method == CalibrationMethod.GRAPH:
                 results[method] = joint[i] if joint is not None else calibrate(
-                    headset, reference, method)
+                    headset, reference, method, tracked=tracked)
             else:
-                results[method] = calibrate(headset, reference, method, clock_offset_s=offset)
+                results[method] = calibrate(headset, reference, method, clock_offset_s=offset,
+                                            tracked=tracked)
         out.append(results)
     return out
 

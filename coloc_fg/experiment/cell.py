@@ -9,10 +9,11 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..calibration import calibrate
-from ..config import ExperimentConfig, FileSpec, RecordingSpec, ReferenceSpec, ScenarioSpec
+from ..config import ExperimentConfig, ScenarioSpec
 from ..errors import ColocError
 from ..io import read_trajectory, references
 from ..mocap import MocapStream
+from ..recordings import FileSpec, RecordingSpec, ReferenceSpec
 from ..reference import ReferenceStream
 from ..session import SessionResult, run_session
 from ..sim import SimConfig, simulate
@@ -36,11 +37,15 @@ class CellResult:
 
 
 def run_cell(cell: Cell) -> CellResult:
-    """Run ``cell`` (a simulated run or a recording) with every strategy of its config."""
-    if cell.kind == CellKind.RECORDING:
-        rows, cal_rows = run_recording(cell.experiment, cell.recording)
-        return CellResult(cell.key, rows, cal_rows)
-    return run_simulated(cell)
+    """Run ``cell`` (a simulated run or a recording) with every strategy of its config; an
+    error names the cell."""
+    try:
+        if cell.kind == CellKind.RECORDING:
+            rows, cal_rows = run_recording(cell.experiment, cell.recording)
+            return CellResult(cell.key, rows, cal_rows)
+        return run_simulated(cell)
+    except ColocError as exc:
+        raise ColocError(f"{cell.label}: {exc}") from exc
 
 
 def sim_config(cfg: ExperimentConfig, spec: ScenarioSpec) -> SimConfig:

@@ -16,7 +16,8 @@ from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
 
-from ..config import ExperimentConfig, RecordingSpec, ScenarioSpec
+from ..config import ExperimentConfig, ScenarioSpec
+from ..recordings import RecordingSpec
 from ..params import build_dataclass, to_plain
 
 

@@ -59,11 +59,22 @@ references.add_path("mocap", "coloc_fg.io.references:read_mocap")
 writers.add_path("biglog", "coloc_fg.io.biglog:write_biglog_trajectory")
 
 
+def reader_options(fmt: str) -> list[str] | None:
+    """The options the reader of ``fmt`` takes (None: any); the format's registry lookup
+    raises for an unknown one."""
+    reader = readers.get(fmt.partition(":")[0])
+    params = inspect.signature(reader).parameters
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in params.values()):
+        return None
+    return [name for name in list(params)[1:] if name != "selector"]
+
+
 def read_trajectory(path: str | Path, fmt: str, **options: Any) -> Trajectory:
     """Read ``path`` with the reader registered as ``fmt``.
 
     ``fmt`` may carry a selector after a colon: the stream, body or topic to read, as in
     ``biglog:mocap``, ``qtm-tsv:Head``, ``rosbag:/my_ur5e/endeffpos``, ``rosbag:/tf#tool0``.
+    An option the reader does not take is an error naming the ones it does.
     """
     name, sep, selector = fmt.partition(":")
     reader = readers.get(name)
@@ -71,6 +82,11 @@ def read_trajectory(path: str | Path, fmt: str, **options: Any) -> Trajectory:
         if "selector" not in inspect.signature(reader).parameters:
             raise FormatError(path, f"format {name!r} takes no ':' selector (got {fmt!r})")
         options["selector"] = selector
+    known = reader_options(name)
+    unknown = sorted(set(options) - {"selector"} - set(known if known is not None else options))
+    if unknown:
+        raise FormatError(path, f"format {name!r} takes no option {unknown[0]!r}; its options: "
+                          f"{', '.join(known or []) or 'none'}")
     return reader(path, **options)
 
 

@@ -21,7 +21,7 @@ import numpy as np
 from .. import geometry as geo
 from ..errors import FormatError
 from ..trajectory import Trajectory
-from ._text import check_sorted, parse_floats, read_text
+from ._text import check_sorted, check_values, parse_floats, read_text
 
 STREAMS = ("Mocap", "Cam", "RController", "LController")
 FIELDS = ("X", "Y", "Z", "Qx", "Qy", "Qz", "Qw")
@@ -51,7 +51,7 @@ class BigLog:
         return Trajectory(self.stamps[ok], self.poses[stream][ok], parent, child)
 
 
-def read_biglog(path: str | Path) -> BigLog:
+def read_biglog(path: str | Path, normalize: bool = False) -> BigLog:
     """Read every stream of a BigLog (full or calibration log)."""
     text = read_text(path)
     lines = text.splitlines()
@@ -88,22 +88,20 @@ def read_biglog(path: str | Path) -> BigLog:
         block = data[:, 1 + 7 * k: 8 + 7 * k]
         pos, quat = block[:, :3], block[:, 3:]
         invalid = np.all(pos == 0, axis=1) & np.all(quat == [0, 0, 0, 1], axis=1)
-        norms = np.linalg.norm(quat, axis=1)
-        zero_q = (norms < 1e-6) & ~invalid
-        if np.any(zero_q):
-            j = int(np.flatnonzero(zero_q)[0])
-            raise FormatError(path, f"{stream} quaternion has zero norm; expected a rotation",
-                              line=numbers[j])
+        real = np.flatnonzero(~invalid)
+        check_values(path, [numbers[j] for j in real], data[real, 0], pos[real], quat[real],
+                     normalize, what=stream)
         quat = np.where(invalid[:, None], [0, 0, 0, 1], quat)
         poses[stream] = geo.unity_pos_quat_to_internal(pos, quat)
         valid[stream] = ~invalid
     return BigLog(data[:, 0], poses, valid)
 
 
-def read_biglog_trajectory(path: str | Path, selector: str = "camera") -> Trajectory:
+def read_biglog_trajectory(path: str | Path, selector: str = "camera",
+                           normalize: bool = False) -> Trajectory:
     """One stream of a BigLog as a trajectory (invalid samples dropped)."""
     try:
-        return read_biglog(path).trajectory(selector)
+        return read_biglog(path, normalize).trajectory(selector)
     except FormatError as exc:
         if exc.path == "biglog":
             raise FormatError(path, str(exc).split(": ", 1)[1]) from None

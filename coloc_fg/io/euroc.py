@@ -12,13 +12,15 @@ import numpy as np
 
 from ..errors import FormatError
 from ..trajectory import Trajectory
-from ._text import check_quaternion, check_sorted, numbered_rows, parse_floats, read_text
+from ._text import check_sorted, check_values, numbered_rows, parse_floats, read_text
 
 EXPECTED = "at least 8 comma-separated values: stamp_ns, px, py, pz, qw, qx, qy, qz"
 
 
-def read_euroc(path: str | Path, parent: str = "world", child: str = "imu") -> Trajectory:
-    """Read a EuRoC ground-truth CSV into ``parent_T_child`` (stamps in seconds)."""
+def read_euroc(path: str | Path, parent: str = "world", child: str = "imu",
+               normalize: bool = False) -> Trajectory:
+    """Read a EuRoC ground-truth CSV into ``parent_T_child`` (stamps in seconds);
+    ``normalize`` accepts quaternions of any non-zero norm (see :mod:`coloc_fg.io._text`)."""
     text = read_text(path)
     stamps, rows, lines = [], [], []
     for line, fields in numbered_rows(path, text, delimiter=","):
@@ -30,14 +32,14 @@ def read_euroc(path: str | Path, parent: str = "world", child: str = "imu") -> T
             raise FormatError(path, f"stamp {fields[0]!r} is not an integer; expected "
                               "nanoseconds", line=line) from None
         values = parse_floats(path, line, fields[1:8], EXPECTED)
-        check_quaternion(path, line, values[3:7])
         stamps.append(ns // 1_000_000_000 + (ns % 1_000_000_000) * 1e-9)
         rows.append(values)
         lines.append(line)
     if not rows:
         raise FormatError(path, f"no poses; expected {EXPECTED}")
-    check_sorted(path, lines, stamps)
     data = np.array(rows)
     quat_xyzw = data[:, [4, 5, 6, 3]]
+    check_values(path, lines, np.array(stamps), data[:, 0:3], quat_xyzw, normalize)
+    check_sorted(path, lines, stamps)
     return Trajectory.from_pos_quat_xyzw(np.array(stamps), data[:, 0:3], quat_xyzw, parent,
                                          child)

@@ -19,7 +19,7 @@ import numpy as np
 from .. import geometry as geo
 from ..errors import FormatError
 from ..trajectory import Trajectory
-from ._text import check_quaternion, check_sorted, parse_floats, read_text
+from ._text import check_sorted, check_values, parse_floats, read_text
 
 KEYS = ("t", "x", "y", "z", "qx", "qy", "qz", "qw")
 
@@ -37,7 +37,7 @@ def _columns(path: str | Path, header: list[str], line: int) -> list[int]:
     return [found[k] for k in KEYS]
 
 
-def _read(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _read(path: str | Path, normalize: bool) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     text = read_text(path)
     lines = text.splitlines()
     first = next((i for i, l_ in enumerate(lines) if l_.strip()), None)
@@ -54,14 +54,13 @@ def _read(path: str | Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         if len(fields) != len(header):
             raise FormatError(path, f"{len(fields)} fields; expected {len(header)} like the "
                               "header", line=i + 1)
-        values = parse_floats(path, i + 1, [fields[c] for c in cols], "t, x, y, z, qx..qw")
-        check_quaternion(path, i + 1, values[4:])
-        rows.append(values)
+        rows.append(parse_floats(path, i + 1, [fields[c] for c in cols], "t, x, y, z, qx..qw"))
         numbers.append(i + 1)
     if not rows:
         raise FormatError(path, "no rows after the header")
-    check_sorted(path, numbers, [r[0] for r in rows])
     data = np.array(rows)
+    check_values(path, numbers, data[:, 0], data[:, 1:4], data[:, 4:8], normalize)
+    check_sorted(path, numbers, [r[0] for r in rows])
     return data[:, 0], data[:, 1:4], data[:, 4:8]
 
 
@@ -70,14 +69,15 @@ UP_AXES = {"y": np.eye(3), "-y": np.diag([1.0, -1.0, -1.0]),
 
 
 def read_optitrack_csv(path: str | Path, selector: str | None = None,
-                       parent: str = "optitrack", child: str = "body") -> Trajectory:
+                       parent: str = "optitrack", child: str = "body",
+                       normalize: bool = False) -> Trajectory:
     """OptiTrack rigid body (right-handed, m; up axis +Y unless ``selector`` says) into
     internal Z-up axes."""
     up = (selector or "y").lower()
     if up not in UP_AXES:
         raise FormatError(path, f"up axis {selector!r} unknown; expected one of "
                           f"{', '.join(UP_AXES)}")
-    t, pos, quat = _read(path)
+    t, pos, quat = _read(path, normalize)
     raw = geo.from_pos_quat_xyzw(pos, quat)
     # turn the given up axis onto +Y (a proper rotation of both frames), then Y-up -> Z-up
     flip = UP_AXES[up]
@@ -85,8 +85,8 @@ def read_optitrack_csv(path: str | Path, selector: str | None = None,
     return Trajectory(t, geo.yup_to_internal(raw), parent, child)
 
 
-def read_unity_csv(path: str | Path, parent: str = "unity_world", child: str = "eye"
-                   ) -> Trajectory:
+def read_unity_csv(path: str | Path, parent: str = "unity_world", child: str = "eye",
+                   normalize: bool = False) -> Trajectory:
     """Unity poses (left-handed, Y up, m) into internal axes."""
-    t, pos, quat = _read(path)
+    t, pos, quat = _read(path, normalize)
     return Trajectory(t, geo.unity_pos_quat_to_internal(pos, quat), parent, child)

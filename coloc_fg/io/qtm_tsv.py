@@ -17,7 +17,7 @@ import numpy as np
 from .. import geometry as geo
 from ..errors import FormatError
 from ..trajectory import Trajectory
-from ._text import check_sorted, read_text
+from ._text import check_sorted, check_values, read_text
 
 PER_BODY = ("X", "Y", "Z", "Roll", "Pitch", "Yaw", "Residual",
             *(f"Rot[{i}]" for i in range(9)))
@@ -91,8 +91,9 @@ def read_qtm_tsv(path: str | Path, selector: str | None = None, up: str = "z",
         numbers.append(i + 1)
     if not rows:
         raise FormatError(path, f"body {selector!r} has no tracked frame")
-    check_sorted(path, numbers, stamps)
     data = np.array(rows)
+    check_values(path, numbers, np.array(stamps), data[:, :3] / 1000.0)
+    check_sorted(path, numbers, stamps)
     rot = geo.orthonormalize(data[:, 3:].reshape(-1, 3, 3))
     poses = geo.make_pose(rot, data[:, :3] / 1000.0)
     if up == "y":

@@ -5,8 +5,9 @@ Comma-separated, no header, one row per headset frame (~72 Hz):
 Ticks are .NET ticks (100 ns since 0001-01-01); ``ticks_b`` is UTC (the calendar fields agree),
 the same clock as ROS bag epoch stamps, and is what the stamps come from (``clock="a"`` takes
 ``ticks_a``). The pose is Unity's CenterEyeAnchor: left-handed, Y up, metres. A last row cut
-off mid-record (the app was stopped while writing) is dropped with a warning; any other
-malformed row is an error naming its line.
+off mid-record (the app was stopped while writing: the file does not end with a line end) is
+dropped with a warning, whatever its field count; any other malformed row is an error naming
+its line.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ import numpy as np
 from .. import geometry as geo
 from ..errors import FormatError
 from ..trajectory import Trajectory
-from ._text import check_quaternion, check_sorted, parse_floats, read_text
+from ._text import check_sorted, check_values, parse_floats, read_text
 
 UNIX_EPOCH_TICKS = 621_355_968_000_000_000
 EXPECTED = ("16 comma-separated values: ticks_a, ticks_b, Y, M, D, h, m, s, ms, "
@@ -37,45 +38,39 @@ def ticks_to_unix(ticks: int) -> float:
 
 
 def read_quest_raw(path: str | Path, clock: str = "b", parent: str = "quest_track",
-                   child: str = "eye") -> Trajectory:
+                   child: str = "eye", normalize: bool = False) -> Trajectory:
     if clock not in ("a", "b"):
         raise FormatError(path, f"clock must be 'a' or 'b', got {clock!r}")
     text = read_text(path)
     lines = text.splitlines()
-    while lines and not lines[-1].strip():
-        lines.pop()
+    if text and not text.endswith(("\n", "\r")) and lines:
+        # the app was stopped while writing: the last row is cut, whatever it looks like
+        # (cut inside its last field it would still parse, as a pose far off)
+        cut = lines.pop()
+        warnings.warn(f"{path}:{len(lines) + 1}: last row is cut off (no line end; "
+                      f"{len(cut.split(','))} of 16 fields, the last maybe partial); dropped",
+                      TruncatedRowWarning, stacklevel=2)
     stamps, rows, numbers = [], [], []
     for i, raw in enumerate(lines):
         if not raw.strip():
             continue
         fields = [f.strip() for f in raw.split(",")]
-        last = i == len(lines) - 1
+        if len(fields) != 16:
+            raise FormatError(path, f"{len(fields)} fields; expected {EXPECTED}", line=i + 1)
         try:
-            if len(fields) != 16:
-                raise FormatError(path, f"{len(fields)} fields; expected {EXPECTED}", line=i + 1)
-            try:
-                ticks_ab = [int(fields[0]), int(fields[1])]
-                ticks = ticks_ab[1 if clock == "b" else 0]
-                for f in fields[2:9]:
-                    int(f)
-            except ValueError:
-                raise FormatError(path, "ticks and calendar fields must be integers; expected "
-                                  + EXPECTED, line=i + 1) from None
-            values = parse_floats(path, i + 1, fields[9:], "a position and a quaternion")
-            check_quaternion(path, i + 1, values[3:])
-        except FormatError:
-            if last and stamps:
-                warnings.warn(f"{path}:{i + 1}: last row is cut off ({len(fields)} of 16 "
-                              "fields, or incomplete); dropped", TruncatedRowWarning,
-                              stacklevel=2)
-                break
-            raise
+            ticks = int(fields[1 if clock == "b" else 0])
+            for f in (fields[0], fields[1], *fields[2:9]):
+                int(f)
+        except ValueError:
+            raise FormatError(path, "ticks and calendar fields must be integers; expected "
+                              + EXPECTED, line=i + 1) from None
         stamps.append(ticks_to_unix(ticks))
-        rows.append(values)
+        rows.append(parse_floats(path, i + 1, fields[9:], "a position and a quaternion"))
         numbers.append(i + 1)
     if not rows:
         raise FormatError(path, f"no rows; expected {EXPECTED}")
-    check_sorted(path, numbers, stamps)
     data = np.array(rows)
+    check_values(path, numbers, np.array(stamps), data[:, :3], data[:, 3:], normalize)
+    check_sorted(path, numbers, stamps)
     poses = geo.unity_pos_quat_to_internal(data[:, :3], data[:, 3:])
     return Trajectory(np.array(stamps), poses, parent, child)

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..errors import FormatError
 from ..trajectory import Trajectory
+from ._text import check_values
 
 POSE_TYPES = ("geometry_msgs/msg/PoseStamped", "geometry_msgs/msg/TransformStamped",
               "nav_msgs/msg/Odometry", "tf2_msgs/msg/TFMessage")
@@ -28,8 +29,8 @@ def _stamp(header) -> float:
     return sec + nsec * 1e-9
 
 
-def read_rosbag(path: str | Path, selector: str | None = None, stamp: str = "header"
-                ) -> Trajectory:
+def read_rosbag(path: str | Path, selector: str | None = None, stamp: str = "header",
+                normalize: bool = False) -> Trajectory:
     from rosbags.highlevel import AnyReader
 
     if not selector:
@@ -85,13 +86,9 @@ def read_rosbag(path: str | Path, selector: str | None = None, stamp: str = "hea
         what = f"no transform with child frame {child!r}" if child else "no messages"
         raise FormatError(p, f"topic {topic}: {what}")
     data = np.array(rows, dtype=float)
+    check_values(p, None, np.array(stamps), data[:, :3], data[:, 3:], normalize,
+                 what=f"topic {topic}:", unit="message")
     order = np.argsort(np.array(stamps), kind="stable")
-    if not np.all(np.isfinite(data)):
-        raise FormatError(p, f"topic {topic}: a pose is not finite")
-    norms = np.linalg.norm(data[:, 3:], axis=1)
-    if np.any(norms < 1e-6):
-        raise FormatError(p, f"topic {topic}: message {int(np.argmin(norms))} has a zero "
-                          "quaternion")
     return Trajectory.from_pos_quat_xyzw(np.array(stamps)[order], data[order, :3],
                                          data[order, 3:], parent or "ros",
                                          child or topic.strip("/").replace("/", "_"))

@@ -12,26 +12,27 @@ import numpy as np
 
 from ..errors import FormatError
 from ..trajectory import Trajectory
-from ._text import check_quaternion, check_sorted, numbered_rows, parse_floats, read_text
+from ._text import check_sorted, check_values, numbered_rows, parse_floats, read_text
 
 EXPECTED = "8 numbers per line: stamp tx ty tz qx qy qz qw"
 
 
-def read_tum(path: str | Path, parent: str = "world", child: str = "body") -> Trajectory:
-    """Read a TUM file. Repeated stamps are kept (see :mod:`coloc_fg.trajectory`)."""
+def read_tum(path: str | Path, parent: str = "world", child: str = "body",
+             normalize: bool = False) -> Trajectory:
+    """Read a TUM file. Repeated stamps are kept (see :mod:`coloc_fg.trajectory`);
+    ``normalize`` accepts quaternions of any non-zero norm (see :mod:`coloc_fg.io._text`)."""
     text = read_text(path)
     rows, lines = [], []
     for line, fields in numbered_rows(path, text, delimiter=None):
         if len(fields) != 8:
             raise FormatError(path, f"{len(fields)} fields; expected {EXPECTED}", line=line)
-        values = parse_floats(path, line, fields, EXPECTED)
-        check_quaternion(path, line, values[4:8])
-        rows.append(values)
+        rows.append(parse_floats(path, line, fields, EXPECTED))
         lines.append(line)
     if not rows:
         raise FormatError(path, f"no poses; expected {EXPECTED}")
-    check_sorted(path, lines, [r[0] for r in rows])
     data = np.array(rows)
+    check_values(path, lines, data[:, 0], data[:, 1:4], data[:, 4:8], normalize)
+    check_sorted(path, lines, [r[0] for r in rows])
     return Trajectory.from_pos_quat_xyzw(data[:, 0], data[:, 1:4], data[:, 4:8], parent, child)
 
 

@@ -41,6 +41,16 @@ from ..trajectory import Trajectory
 FloatArray = geo.FloatArray
 
 
+#: The largest plausible value of each parameter (the defaults times 100 or more): beyond
+#: it a value is an input error, not a headset (and would make the simulation crawl).
+_PLAUSIBLE = {"pos_rw_per_sqrt_s": 0.1, "pos_rw_per_sqrt_m": 0.5, "vertical_factor": 10.0,
+              "yaw_rw_per_sqrt_s_deg": 10.0, "yaw_rw_per_sqrt_m_deg": 10.0,
+              "noise_pos_m": 0.1, "noise_rot_deg": 10.0, "controller_noise_pos_m": 0.5,
+              "controller_noise_rot_deg": 45.0, "reloc_per_min": 6000.0,
+              "loss_s": 3600.0, "jump_pos_m": 10.0, "jump_yaw_deg": 180.0,
+              "origin_spread_m": 100.0, "floor_offset_m": 1.0}
+
+
 @dataclass(frozen=True)
 class HeadsetModel:
     """Parameters of the SLAM model [m, s, deg]; see the module docstring."""
@@ -64,8 +74,10 @@ class HeadsetModel:
     def __post_init__(self) -> None:
         for name, value in self.__dict__.items():
             values = value if isinstance(value, tuple) else (value,)
-            if any(not np.isfinite(v) or v < 0 for v in values):
-                raise ConfigError(f"HeadsetModel.{name} must be finite and >= 0, got {value}")
+            most = _PLAUSIBLE[name]
+            if any(not 0 <= v <= most for v in values):
+                raise ConfigError(f"HeadsetModel.{name} must be in [0, {most:g}] (beyond, no "
+                                  f"headset tracks), got {value}")
         if self.loss_s[0] > self.loss_s[1]:
             raise ConfigError(f"HeadsetModel.loss_s must be (min, max), got {self.loss_s}")
 

@@ -56,12 +56,21 @@ class MocapModel:
         if not 0.0 <= self.outlier_rate < 1.0:
             raise ConfigError(f"MocapModel.outlier_rate must be in [0, 1), got "
                              f"{self.outlier_rate}")
-        for name in ("latency_ms", "latency_jitter_ms", "noise_pos_m", "noise_rot_deg",
-                     "dropout_mean_s", "outlier_pos_m", "outlier_rot_deg", "stream_start_s",
-                     "offset_pos_spread_m", "offset_rot_deg"):
+        for name, most in (("latency_ms", 10_000.0), ("latency_jitter_ms", 1000.0),
+                           ("noise_pos_m", 0.1), ("noise_rot_deg", 10.0),
+                           ("dropout_mean_s", 600.0), ("outlier_pos_m", 10.0),
+                           ("outlier_rot_deg", 180.0), ("stream_start_s", 86_400.0),
+                           ("offset_pos_spread_m", 1.0), ("offset_rot_deg", 180.0)):
             v = getattr(self, name)
-            if not np.isfinite(v) or v < 0:
-                raise ConfigError(f"MocapModel.{name} must be finite and >= 0, got {v}")
+            if not 0 <= v <= most:
+                raise ConfigError(f"MocapModel.{name} must be in [0, {most:g}] (beyond, no "
+                                  f"motion capture measures), got {v}")
+        if not abs(self.clock_offset_s) <= 3600.0:
+            raise ConfigError(f"MocapModel.clock_offset_s must be within an hour, got "
+                              f"{self.clock_offset_s}")
+        if not all(abs(v) <= 1.0 for v in self.offset_pos_m):
+            raise ConfigError(f"MocapModel.offset_pos_m must be within 1 m of the eye, got "
+                              f"{self.offset_pos_m}")
 
     def draw_offset(self, rng: np.random.Generator) -> FloatArray:
         """A user's ``body_T_eye`` (4, 4)."""

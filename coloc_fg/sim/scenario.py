@@ -29,6 +29,8 @@ from .walk import CALIBRATION_LOOK, WalkParams
 SCENARIOS = ("line", "patrol", "circle", "multi_user")
 #: A calibration recording: slow walking with wide head rotations (not part of the protocol).
 CALIBRATION = "calibration"
+MAX_FRAMES = 5_000_000  #: users x frames of one run (about 1.2 kB of arrays each)
+MAX_COUNT = 1000  #: repetitions, cycles of one run; users at most 100
 _SEED_INDEX = {name: i for i, name in enumerate((*SCENARIOS, CALIBRATION))}
 FloatArray = geo.FloatArray
 
@@ -50,8 +52,10 @@ class SimConfig:
     def __post_init__(self) -> None:
         if not 60.0 <= self.rate_hz <= 120.0:
             raise ConfigError(f"SimConfig.rate_hz must be in [60, 120] Hz, got {self.rate_hz}")
-        if self.repetitions < 1 or self.cycles < 1 or self.n_users < 1:
-            raise ConfigError("SimConfig.repetitions, cycles and n_users must be >= 1")
+        if not (1 <= self.repetitions <= MAX_COUNT and 1 <= self.cycles <= MAX_COUNT
+                and 1 <= self.n_users <= 100):
+            raise ConfigError(f"SimConfig.repetitions and cycles must be in 1-{MAX_COUNT}, "
+                              "n_users in 1-100")
         if self.duration_s is not None and not self.duration_s > 0:
             raise ConfigError(f"SimConfig.duration_s must be > 0, got {self.duration_s}")
 
@@ -128,6 +132,11 @@ def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 
     duration = max(pa.path_duration(p) for p in paths) + 1.0
     if cfg.duration_s is not None:
         duration = cfg.duration_s
+    frames = n_users * duration * cfg.rate_hz
+    if not frames <= MAX_FRAMES:
+        raise ConfigError(f"scenario {name!r} would simulate {frames:.3g} frames ({n_users} "
+                          f"users x {duration:.0f} s x {cfg.rate_hz:g} Hz); at most "
+                          f"{MAX_FRAMES:,} fit in memory")
     stamps = np.arange(int(round(duration * cfg.rate_hz)) + 1) / cfg.rate_hz
     fist = np.array([b for b in bumps if b <= stamps[-1]])
 

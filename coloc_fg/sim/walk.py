@@ -26,6 +26,20 @@ class WalkParams:
     look_roll_rad: float = 0.0  #: amplitude of slow head roll (used by the calibration motion)
     neck_to_eye_m: tuple[float, float, float] = (0.09, 0.0, 0.11)  #: eye in the neck frame
 
+    def __post_init__(self) -> None:
+        ranges = {"speed_mps": (0.05, 5.0), "sidestep_speed_mps": (0.05, 5.0),
+                  "ramp_s": (0.05, 10.0), "turn_rate_rad_s": (0.1, 20.0),
+                  "step_length_m": (0.1, 2.0), "bob_m": (0.0, 0.3), "sway_m": (0.0, 0.3),
+                  "look_yaw_rad": (0.0, np.pi / 2), "look_pitch_rad": (0.0, np.pi / 2),
+                  "pitch_down_rad": (-np.pi / 2, np.pi / 2), "roll_rad": (0.0, np.pi / 4),
+                  "look_roll_rad": (0.0, np.pi / 4)}
+        for name, (lo, hi) in ranges.items():
+            value = getattr(self, name)
+            if not lo <= value <= hi:
+                raise ValueError(f"{name} must be in [{lo:g}, {hi:g}], got {value}")
+        if not all(abs(v) <= 0.5 for v in self.neck_to_eye_m):
+            raise ValueError(f"neck_to_eye_m must be within 0.5 m, got {self.neck_to_eye_m}")
+
 
 #: The calibration recording's look-around: wide head rotations, for a well-posed calibration.
 CALIBRATION_LOOK = {"look_yaw_rad": np.radians(45.0), "look_pitch_rad": np.radians(25.0),

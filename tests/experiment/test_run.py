@@ -85,7 +85,8 @@ def test_bad_config_is_one_line_and_status_2(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "coloc_fg.cli", "run", str(bad), "--out",
                            str(tmp_path / "o")], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
-    assert proc.stderr.strip() == f"coloc-fg: error: {bad}: scenarios[0]: runs must be >= 1, got 0"
+    assert proc.stderr.strip() == \
+        f"coloc-fg: error: {bad}: scenarios[0]: runs must be in 1-1000, got 0"
     assert not (tmp_path / "o").exists()
 
 

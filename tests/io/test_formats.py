@@ -1,5 +1,8 @@
 """Round trips, malformed inputs (one clear error each) and fuzzing of every reader."""
 
+import re
+import warnings
+
 import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
@@ -8,6 +11,7 @@ from hypothesis import strategies as st
 from coloc_fg import geometry as geo
 from coloc_fg.errors import FormatError
 from coloc_fg.io import read_trajectory, readers
+from coloc_fg.io._text import MAX_POSITION_M, MAX_STAMP_S
 from coloc_fg.io.biglog import HEADER, BigLog, read_biglog, write_biglog
 from coloc_fg.io.qtm_tsv import write_qtm_tsv
 from coloc_fg.trajectory import Trajectory
@@ -117,6 +121,30 @@ def test_a_cut_row_in_the_middle_is_an_error_not_a_warning(tmp_path):
         read_trajectory(path, "quest-raw")
 
 
+def _quest_row(ticks_b: int, qw: str = "0.9998578") -> str:
+    return ",".join(["638423096965740160", str(ticks_b), "2024", "1", "31", "13", "54", "56",
+                     "574", "0.1", "1.7", "0.2", "0.0", "0.0", "-0.01686312", qw])
+
+
+@pytest.mark.parametrize(("tail", "end"), [("0.", ""), ("0.99", ""), ("", "")])
+def test_a_quest_log_without_a_line_end_drops_its_last_row(tmp_path, tail, end):
+    """Regression: the last row cut to '...,-0.01686312,0.' has 16 fields and parsed, as a
+    pose about 177 degrees off; a file that does not end with a line end has a cut last row,
+    whatever its field count."""
+    rows = [_quest_row(638423060965740250 + 138889 * k) for k in range(4)]
+    cut = _quest_row(638423060965740250 + 138889 * 4, qw=tail)
+    path = tmp_path / "q.txt"
+    path.write_text("\n".join(rows) + "\n" + cut + end)
+    with pytest.warns(UserWarning, match=r"q.txt:5: last row is cut off"):
+        traj = read_trajectory(path, "quest-raw")
+    assert len(traj) == 4
+    assert np.degrees(geo.rotation_angle(traj.poses[0])) < 5.0
+    path.write_text("\n".join(rows) + "\n")  # a complete file keeps every row, no warning
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert len(read_trajectory(path, "quest-raw")) == 4
+
+
 def test_selector_on_a_format_without_one(tmp_path):
     path = tmp_path / "t.txt"
     path.write_text("0 0 0 0 0 0 0 1\n")
@@ -162,8 +190,6 @@ TEXT_FORMATS = ["tum", "euroc", "biglog", "quest-raw", "optitrack-csv", "unity-c
 def _check(tmp_path, fmt, data: bytes):
     path = tmp_path / f"fuzz-{fmt.split(':')[0]}"
     path.write_bytes(data)
-    import warnings
-
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
@@ -173,6 +199,9 @@ def _check(tmp_path, fmt, data: bytes):
     assert isinstance(traj, Trajectory) and len(traj) > 0
     assert np.all(np.diff(traj.stamps) >= 0) and np.all(np.isfinite(traj.poses))
     assert np.all(geo.is_rotation(traj.rotations))
+    # nothing physically absurd gets through (so that no result can overflow)
+    assert np.all(np.abs(traj.positions) <= MAX_POSITION_M)
+    assert np.all(np.abs(traj.stamps) <= MAX_STAMP_S)
 
 
 @pytest.mark.parametrize("fmt", TEXT_FORMATS + ["rosbag:/x"])
@@ -194,6 +223,56 @@ def test_fuzz_mutated_valid_files(tmp_path, samples, fmt, cuts):
         pos %= max(len(data), 1)
         data[pos: pos + length] = insert
     _check(tmp_path, fmt, bytes(data))
+
+
+NUMBER = re.compile(rb"-?\d+(\.\d*)?(e[-+]?\d+)?", re.IGNORECASE)
+SEMANTIC = st.lists(st.tuples(
+    st.sampled_from(["value", "cut", "swap", "scale"]), st.integers(0, 10_000),
+    st.sampled_from([b"1e308", b"-1e308", b"1e-308", b"nan", b"inf", b"-inf", b"0", b"2",
+                     b"3e7", b"1e20", b"0.00001"])), min_size=1, max_size=3)
+
+
+def _semantic(data: bytes, mutations) -> bytes:
+    """Mutations a writer or a tired human makes: a number replaced by a huge, tiny or
+    non-finite one, a line cut short, two lines swapped (stamps out of order), the last four
+    numbers of a line scaled (a non-unit quaternion)."""
+    lines = data.split(b"\n")
+    for kind, where, value in mutations:
+        k = where % len(lines)
+        numbers = list(NUMBER.finditer(lines[k]))
+        if kind == "value" and numbers:
+            m = numbers[where % len(numbers)]
+            lines[k] = lines[k][:m.start()] + value + lines[k][m.end():]
+        elif kind == "cut":
+            lines[k] = lines[k][: where % (len(lines[k]) + 1)]
+        elif kind == "swap" and len(lines) > 2:
+            j = (k + 1) % len(lines)
+            lines[k], lines[j] = lines[j], lines[k]
+        elif kind == "scale" and numbers:
+            for m in reversed(numbers[-4:]):  # the quaternion, in every format here
+                scaled = f"{float(m.group()) * 1.5!r}".encode()
+                lines[k] = lines[k][:m.start()] + scaled + lines[k][m.end():]
+    return b"\n".join(lines)
+
+
+@pytest.mark.parametrize("fmt", TEXT_FORMATS)
+@settings(max_examples=80, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(mutations=SEMANTIC)
+def test_fuzz_semantic_mutations(tmp_path, samples, fmt, mutations):
+    _check(tmp_path, fmt, _semantic(samples[fmt], mutations))
+
+
+@pytest.mark.parametrize(("fmt", "line"), [("tum", 3), ("euroc", 4), ("optitrack-csv", 4),
+                                           ("unity-csv", 4), ("quest-raw", 3)])
+def test_a_non_unit_quaternion_is_refused_naming_its_line(tmp_path, samples, fmt, line):
+    data = _semantic(samples[fmt], [("scale", line - 1, b"")])
+    path = tmp_path / "q"
+    path.write_bytes(data)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        with pytest.raises(FormatError, match=rf":{line}: .*(quaternion norm|position|stamp)"):
+            read_trajectory(path, fmt)
 
 
 def test_every_registered_reader_is_fuzzed():

@@ -9,7 +9,9 @@ import numpy as np
 import pytest
 
 from coloc_fg.io import write_trajectory
-from coloc_fg.io.qtm_rt import QtmEmulator, QtmError, QtmSource, frames_from_trajectories
+from coloc_fg.io.qtm_emulator import QtmEmulator
+from coloc_fg.io.qtm_protocol import QtmError, frames_from_trajectories
+from coloc_fg.io.qtm_rt import QtmSource
 
 from ..conftest import random_trajectory
 

@@ -21,7 +21,7 @@ def test_tum_round_trip(tmp_path):
     [
         ("0 0 0 0 0 0 0 1\n1 0 0 0 0 0 1\n", 2, "7 fields"),
         ("# c\n0 0 0 0 0 0 0 1\n1 0 x 0 0 0 0 1\n", 3, "field 3 ('x') is not a number"),
-        ("0 0 0 0 0 0 0 0\n", 1, "zero norm"),
+        ("0 0 0 0 0 0 0 0\n", 1, "quaternion [0.0, 0.0, 0.0, 0.0] is zero"),
         ("1 0 0 0 0 0 0 1\n0 0 0 0 0 0 0 1\n", 2, "earlier than the previous"),
         ("0 0 0 nan 0 0 0 1\n", 1, "not finite"),
     ],
