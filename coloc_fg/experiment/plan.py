@@ -17,8 +17,8 @@ from functools import cached_property
 from typing import Any
 
 from ..config import ExperimentConfig, ScenarioSpec
-from ..recordings import RecordingSpec
 from ..params import build_dataclass, to_plain
+from ..recordings import RecordingSpec
 
 
 class CellKind(enum.StrEnum):
