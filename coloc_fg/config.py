@@ -161,7 +161,8 @@ class ExperimentConfig:
     session: SessionSpec = field(default_factory=SessionSpec)
     network: Network = field(default_factory=Network)
     metrics: MetricsSpec = field(default_factory=MetricsSpec)
-    figures: bool = True  #: write top-down trajectory figures (PNG)
+    figures: bool = True  #: write the figures (PNG: error over time, top-down, summary)
+    rerun: bool = False  #: write a rerun recording (.rrd) of every run into recordings/
     recordings: list[RecordingSpec] = field(default_factory=list)  #: real data to evaluate
 
     def __post_init__(self) -> None:

@@ -27,8 +27,12 @@ class FormatError(ColocError, ValueError):
     def __init__(self, path: object, message: str, line: int | None = None):
         self.path = str(path)
         self.line = line
+        self.message = message
         where = f"{self.path}:{line}" if line is not None else self.path
         super().__init__(f"{where}: {message}")
+
+    def __reduce__(self):  # pickled back from a worker process as it was raised
+        return type(self), (self.path, self.message, self.line)
 
 
 class AssociationError(ColocError, ValueError):

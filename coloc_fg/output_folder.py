@@ -77,18 +77,25 @@ def refusal(path: Path) -> str | None:
 class OutputFolder:
     """A results folder of coloc-fg's; open one with :meth:`open`."""
 
-    def __init__(self, path: Path, created: bool, manifest: list[str], resume: bool = False):
+    def __init__(self, path: Path, created: bool, manifest: list[str], resume: bool = False,
+                 kept_cells: bool = False):
         self.path = path
         self.created = created  #: this process made the folder
         self.manifest = manifest  #: files coloc-fg wrote here (relative paths)
         self.resume = resume  #: reuse the finished cells of an interrupted run
+        #: the cells are outputs (``cells/``, kept after the run; a sweep's) rather than
+        #: ``.partial/cells`` (dropped when the run has finished; a run's)
+        self.kept_cells = kept_cells
+        self.cells = path / CELLS if kept_cells else path / PARTIAL / CELLS
 
     # --- opening ---------------------------------------------------------------------------
 
     @classmethod
-    def open(cls, path: str | Path, force: bool = False, resume: bool = False
-             ) -> OutputFolder:
-        """Check ``path`` against the rules above and make it ready for a run."""
+    def open(cls, path: str | Path, force: bool = False, resume: bool = False,
+             kept_cells: bool = False) -> OutputFolder:
+        """Check ``path`` against the rules above and make it ready for a run. With
+        ``kept_cells`` (a sweep) the cells stay in ``cells/``, and ``--resume`` may rerun the
+        failed ones of a finished folder."""
         p = Path(path).expanduser()
         why = refusal(p)
         if why is not None:
@@ -101,7 +108,8 @@ class OutputFolder:
                 "own, with or without --force: name another folder")
         manifest = cls._read_manifest(p) if not created else []
         finished = (p / RESULTS).is_file()
-        partial = (p / PARTIAL).is_dir()
+        partial = (p / PARTIAL).is_dir() or (
+            kept_cells and (p / CELLS).is_dir() and any((p / CELLS).iterdir()) and not finished)
         if force and resume:
             raise OutputError("--force starts over and --resume continues: give one of them")
         if not (force or resume):
@@ -111,13 +119,15 @@ class OutputFolder:
             if partial:
                 raise OutputError(f"--out {path}: holds an interrupted run; pass --resume to "
                                   "finish it or --force to start over")
-        if resume and finished and not partial:
+        if resume and finished and not partial and not kept_cells:
             raise OutputError(f"--out {path}: holds a finished run, nothing to resume; pass "
                               "--force to run it again")
         p.mkdir(parents=True, exist_ok=True)
-        folder = cls(p, created, manifest, resume)
+        folder = cls(p, created, manifest, resume, kept_cells)
         if force and partial:
             shutil.rmtree(p / PARTIAL)
+        if force and kept_cells:
+            shutil.rmtree(folder.cells, ignore_errors=True)
         folder._write_manifest()
         return folder
 
@@ -152,31 +162,32 @@ class OutputFolder:
                 raise OutputError(f"--resume: {self.path} holds an interrupted run of another "
                                   f"config (see {run}); pass --force to start over or name "
                                   "another --out")
-            shutil.rmtree(partial / CELLS, ignore_errors=True)
+            shutil.rmtree(self.cells, ignore_errors=True)
         partial.mkdir(exist_ok=True)
         atomic_write(run, description.encode())
 
     def finished_cells(self) -> list[str]:
         """Keys of the cells finished so far (by this run or an interrupted one)."""
-        cells = self.path / PARTIAL / CELLS
+        cells = self.cells
         return sorted(c.name for c in cells.iterdir()
                       if c.is_dir() and not c.name.startswith(".")) if cells.is_dir() else []
 
     def read_cell(self, key: str) -> dict[str, bytes] | None:
-        """A finished cell's files by name, or None."""
-        cell = self.path / PARTIAL / CELLS / key
+        """A finished cell's files by name (those directly in its folder), or None."""
+        cell = self.cells / key
         if not cell.is_dir():
             return None
         return {f.name: f.read_bytes() for f in cell.iterdir() if f.is_file()}
 
     def write_cell(self, key: str, files: dict[str, bytes]) -> None:
         """Keep a finished cell's files, atomically (a hidden folder renamed into place)."""
-        cells = self.path / PARTIAL / CELLS
+        cells = self.cells
         cells.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{key}.", dir=cells))
         try:
             os.chmod(tmp, 0o777 & ~_umask())
-            for name, data in files.items():
+            for name, data in files.items():  # a name may hold a folder: figures/a.png
+                (tmp / name).parent.mkdir(parents=True, exist_ok=True)
                 (tmp / name).write_bytes(data)
             if (cells / key).exists():  # the same cell, finished again: the same files
                 shutil.rmtree(cells / key)
@@ -226,13 +237,15 @@ class OutputFolder:
         this process made that holds nothing else. Returns how many cells are kept."""
         partial = self.path / PARTIAL
         shutil.rmtree(partial / "out", ignore_errors=True)
-        cells = partial / CELLS
+        cells = self.cells
         if cells.is_dir():
             for tmp in cells.glob(".*"):
                 shutil.rmtree(tmp, ignore_errors=True)
         kept = len(self.finished_cells())
-        if not kept:
+        if not kept or self.kept_cells:
             shutil.rmtree(partial, ignore_errors=True)
+        if self.kept_cells and cells.is_dir() and not any(cells.iterdir()):
+            cells.rmdir()
         if self.created and [f.name for f in self.path.iterdir()] == [MARKER]:
             shutil.rmtree(self.path)
         return kept

@@ -39,3 +39,6 @@ calibration:
   compare: [paper, shah, li, tsai, park, horaud, andreff, daniilidis, graph]
   # multi-user runs: graph calibrates all users in one graph with one clock offset
   shared_clock_offset: false
+
+figures: true             # figures/: error over time per run, top-down views, the summary
+rerun: false              # true (or coloc-fg run --rerun): a rerun recording of every run

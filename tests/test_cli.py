@@ -1,13 +1,17 @@
-"""The coloc-fg command: eval and simulate, and its one-line errors."""
+"""The coloc-fg command: eval (its figures, plot and recording) and simulate, and its one-line
+errors."""
 
 import json
 import subprocess
 import sys
 
+import numpy as np
 import pytest
 
+from coloc_fg import geometry as geo
 from coloc_fg.cli import main
 from coloc_fg.io import write_trajectory
+from coloc_fg.rrd import entity_rows, verify
 
 from .conftest import data_file, random_trajectory
 
@@ -43,6 +47,40 @@ def test_eval_time_offset_and_max_diff(tmp_path, capsys):
                  "--t-offset", "-5.0", "--t-max-diff", "0.001"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["matched"] == 300 and out["rmse_m"] < 1e-6
+
+
+def test_eval_writes_a_plot_and_a_recording(tmp_path, capsys):
+    ref = random_trajectory(2, n=300)
+    write_trajectory(tmp_path / "ref.txt", ref, "tum")
+    write_trajectory(tmp_path / "est.txt", ref.premultiply(geo.make_pose(np.eye(3),
+                                                                         [0.02, 0, 0]),
+                                                           ref.parent), "tum")
+    plot, rec = tmp_path / "ape.png", tmp_path / "ape.rrd"
+    assert main(["eval", str(tmp_path / "ref.txt"), str(tmp_path / "est.txt"), "--json",
+                 "--plot", str(plot), "--rerun", str(rec)]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["files"] == [str(plot), str(rec)] and out["rmse_m"] == pytest.approx(0.02)
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and plot.stat().st_size > 30_000
+    verify(rec)
+    rows = entity_rows(rec)
+    for entity in ("world/reference/pose", "world/estimate/pose"):
+        assert rows[entity]["Transform3D"] == 300
+    assert rows["errors/translation"]["Scalars"] == rows["errors/rotation_deg"]["Scalars"] == 300
+    assert main(["eval", str(tmp_path / "ref.txt"), str(tmp_path / "est.txt")]) == 0
+    assert "wrote" not in capsys.readouterr().out  # no file unless asked
+
+
+@pytest.mark.parametrize(("flag", "name", "message"), [
+    ("--plot", "ape.jpg", "--plot {}: expected a file name ending in .png or .pdf or .svg"),
+    ("--rerun", "ape.png", "--rerun {}: expected a file name ending in .rrd"),
+    ("--plot", "nowhere/ape.png", "--plot {}: not a file in an existing folder"),
+])
+def test_eval_outputs_are_checked_before_the_work(tmp_path, flag, name, message):
+    ref = random_trajectory(3, n=50)
+    write_trajectory(tmp_path / "ref.txt", ref, "tum")
+    target = str(tmp_path / name)
+    proc = _run_cli("eval", str(tmp_path / "ref.txt"), str(tmp_path / "nope.txt"), flag, target)
+    assert proc.returncode == 2 and message.format(target) in proc.stderr
 
 
 def _run_cli(*args: str) -> subprocess.CompletedProcess:

@@ -31,7 +31,7 @@ def test_ruff_is_clean():
 
 
 MODULES = sorted(".".join(p.relative_to(ROOT).with_suffix("").parts).removesuffix(".__init__")
-                 for p in (ROOT / "coloc_fg").rglob("*.py"))
+                 for p in (ROOT / "coloc_fg").rglob("*.py") if p.name != "__main__.py")
 
 
 def test_every_module_imports_alone_in_a_fresh_interpreter():
@@ -114,3 +114,16 @@ def test_no_function_level_import_of_a_project_module():
                     a.name.startswith("coloc_fg") for a in node.names):
                 inner.append(f"{path.relative_to(ROOT)}:{node.lineno}")
     assert inner == []
+
+
+def test_every_error_survives_pickling():
+    """Errors raised in a worker process come back pickled: each must unpickle as itself."""
+    import pickle
+
+    from coloc_fg import errors
+
+    for cls in (getattr(errors, n) for n in dir(errors)):
+        if isinstance(cls, type) and issubclass(cls, errors.ColocError):
+            exc = cls("f.txt", "bad", line=3) if cls is errors.FormatError else cls("bad")
+            back = pickle.loads(pickle.dumps(exc))
+            assert type(back) is cls and str(back) == str(exc)

@@ -19,6 +19,7 @@ pair they are given as an exact constraint and slow down with many).
 from __future__ import annotations
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from .. import geometry as geo
 from ..alignment import umeyama
@@ -90,6 +91,19 @@ def calibrate_pairs(
 
     import cv2
 
+    # one thread (OpenCV's pool, and the OpenBLAS it brings along): the same numbers in any
+    # process on any machine (see coloc_fg.experiment.cell.run_cell)
+    threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        with threadpool_limits(limits=1, user_api="blas"):
+            return _opencv(cv2, a, b, method, max_poses)
+    finally:
+        cv2.setNumThreads(threads)
+
+
+def _opencv(cv2, a: FloatArray, b: FloatArray, method: CalibrationMethod, max_poses: int
+            ) -> tuple[FloatArray, FloatArray]:
     sel = _even_subset(len(a), max_poses)
     a_s, b_s = a[sel], b[sel]
     if method in OPENCV_ROBOT_WORLD:

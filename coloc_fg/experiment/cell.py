@@ -1,29 +1,35 @@
 """Running one cell of an experiment: a simulated run, or a recorded session, with every
-strategy, evaluated (:mod:`.evaluate`) into rows. Needs nothing but the cell itself, so it
-runs in this process or in any worker."""
+strategy, evaluated (:mod:`.evaluate`) into rows, and, as the config asks, its trace (for the
+figures, :mod:`.traces`) and its rerun recording (:mod:`.rerun_recording`). Needs nothing but
+the cell itself, so it runs in this process or in any worker."""
 
 from __future__ import annotations
 
+import dataclasses
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
+from threadpoolctl import threadpool_limits
 
 from ..calibration import calibrate
 from ..config import ExperimentConfig, ScenarioSpec
 from ..errors import ColocError
 from ..io import read_trajectory, references
 from ..mocap import MocapStream
-from ..recordings import FileSpec, RecordingSpec, ReferenceSpec
+from ..recordings import FileSpec, ReferenceSpec
 from ..reference import ReferenceStream
-from ..session import SessionResult, run_session
-from ..sim import SimConfig, simulate
+from ..session import run_session
+from ..sim import SimConfig, SimUser, simulate
+from ..sim.paths import ROOM_HALF_SIZE_M
 from ..strategies import make_strategy
 from ..trajectory import Trajectory
 from .calibrations import calibrate_run
 from .evaluate import multi_user_metrics, session_metrics
-from .figures import trajectory_figure
 from .plan import Cell, CellKind
+from .rerun_recording import record_run
 from .rows import CalibrationRow, Row
+from .traces import UserRun, trace_of
 
 
 @dataclass(frozen=True)
@@ -33,19 +39,61 @@ class CellResult:
     key: str  #: the cell's key
     rows: list[Row]
     calibration_rows: list[CalibrationRow]
-    figure_png: bytes | None = None  #: the top-down figure, if the cell draws one
+    trace: bytes | None = None  #: its :class:`~.traces.RunTrace` (``figures: true``)
+    recording: bytes | None = None  #: its rerun recording (``rerun: true``)
+    #: the warnings the cell raised, naming it (re-issued where the results arrive, so that
+    #: they show alike from this process and from a worker)
+    warnings: tuple[str, ...] = ()
 
 
 def run_cell(cell: Cell) -> CellResult:
     """Run ``cell`` (a simulated run or a recording) with every strategy of its config; an
-    error names the cell."""
+    error names the cell.
+
+    BLAS runs on one thread here: OpenBLAS splits a matrix product by its thread count (by
+    default the machine's cores), which moves the last digits of a result; with one thread a
+    cell gives the same numbers in this process, in a worker, on any machine. (Cells run in
+    parallel as processes instead.)"""
     try:
-        if cell.kind == CellKind.RECORDING:
-            rows, cal_rows = run_recording(cell.experiment, cell.recording)
-            return CellResult(cell.key, rows, cal_rows)
-        return run_simulated(cell)
+        with warnings.catch_warnings(record=True) as caught, \
+                threadpool_limits(limits=1, user_api="blas"):
+            warnings.simplefilter("default")
+            if cell.kind == CellKind.RECORDING:
+                result = run_recording(cell)
+            else:
+                result = run_simulated(cell)
     except ColocError as exc:
         raise ColocError(f"{cell.label}: {exc}") from exc
+    return dataclasses.replace(result, warnings=tuple(
+        f"{cell.label}: {w.message}" for w in caught))
+
+
+def _outputs(cell: Cell, rows: list[Row], cal_rows: list[CalibrationRow],
+             users: list[UserRun], room_half_size_m: float | None) -> CellResult:
+    """The cell's result, with its trace and recording if the config asks for them."""
+    cfg = cell.experiment
+    label = f"seed {cell.seed} run {cell.run}" if cell.kind == CellKind.SIMULATED \
+        else "recording"
+    trace = trace_of(cell.name, label, users, cell.figure).to_bytes() if cfg.figures \
+        else None
+    recording = record_run(cell.key, users, room_half_size_m) if cfg.rerun else None
+    return CellResult(cell.key, rows, cal_rows, trace, recording)
+
+
+def recording_name(cell: Cell) -> str:
+    """The file of a cell's rerun recording, under ``recordings/``."""
+    return f"{cell.name}_seed{cell.seed}_run{cell.run}.rrd" \
+        if cell.kind == CellKind.SIMULATED else f"{cell.name}.rrd"
+
+
+class CellWarning(UserWarning):
+    """A warning a cell raised (its text names the cell)."""
+
+
+def reissue(result: CellResult) -> None:
+    """Issue the warnings a cell raised, here."""
+    for message in result.warnings:
+        warnings.warn(message, CellWarning, stacklevel=2)
 
 
 def sim_config(cfg: ExperimentConfig, spec: ScenarioSpec) -> SimConfig:
@@ -64,7 +112,7 @@ def run_simulated(cell: Cell) -> CellResult:
                   run=cell.run)
     calibrations, cal_rows = calibrate_run(cfg, spec, sc, cell.seed, cell.run, run_id)
     rows: list[Row] = []
-    sessions: dict[str, list[SessionResult]] = {}
+    users = [_user_run(user, cfg.mocap.clock_offset_s) for user in sc.users]
     for k, sspec in enumerate(cfg.strategies):
         per_user = []
         for i, user in enumerate(sc.users):
@@ -74,19 +122,25 @@ def run_simulated(cell: Cell) -> CellResult:
                               strategy, body_T_eye, clock_offset,
                               cfg.session.loss_timeout_s)
             per_user.append(res)
+            users[i].sessions[sspec.column] = res
             for metric, (value, unit) in session_metrics(res, user.truth.world_T_eye,
                                                          cfg.metrics, user.name).items():
                 rows.append(Row(cfg.experiment, spec.name, run_id, user.name, sspec.column,
                                 metric, value, unit))
-        sessions[sspec.column] = per_user
         if len(sc.users) > 1:
             rng = np.random.default_rng([cell.seed, cell.run, k, 7])
             for uname, metrics in multi_user_metrics(sc, per_user, cfg, rng).items():
                 for metric, (value, unit) in metrics.items():
                     rows.append(Row(cfg.experiment, spec.name, run_id, uname, sspec.column,
                                     metric, value, unit))
-    figure = trajectory_figure(sc, spec.name, sessions) if cell.figure else None
-    return CellResult(cell.key, rows, cal_rows, figure)
+    return _outputs(cell, rows, cal_rows, users, ROOM_HALF_SIZE_M)
+
+
+def _user_run(user: SimUser, clock_offset_s: float) -> UserRun:
+    truth = user.truth
+    return UserRun(user.name, truth.world_T_eye, {"left_hand": truth.world_T_lhand,
+                                                  "right_hand": truth.world_T_rhand},
+                   user.mocap, clock_offset_s, user.headset.recovery_stamps)
 
 
 def _read(spec: FileSpec) -> Trajectory:
@@ -109,14 +163,14 @@ def _reference(spec: ReferenceSpec | FileSpec, arrival: FileSpec | None = None,
     return MocapStream.of_trajectory(body, arrived.stamps)
 
 
-def run_recording(cfg: ExperimentConfig, rec: RecordingSpec
-                  ) -> tuple[list[Row], list[CalibrationRow]]:
+def run_recording(cell: Cell) -> CellResult:
     """Every strategy on one recorded session (see :class:`~coloc_fg.config.RecordingSpec`).
 
     The calibration (``calibration.method``, on the calibration recording if given) yields
     ``body_T_eye`` and the clock offset; the reference eye, for ``ate_rmse``, is the
     reference's body at the headset's instants (clock offset applied) carrying that offset.
     """
+    cfg, rec = cell.experiment, cell.recording
     headset = _read(rec.headset)
     recorded = _reference(rec.reference or rec.mocap, rec.mocap_arrival, rec.latency_ms)
     body = recorded.trajectory("capture")
@@ -139,12 +193,14 @@ def run_recording(cfg: ExperimentConfig, rec: RecordingSpec
         .compose(cal.body_T_eye, child="eye")
     tracked = np.ones(len(headset), dtype=bool)
     rows = []
+    user = UserRun("user1", truth, {}, stream, cal.clock_offset_s, np.zeros(0))
     for k, sspec in enumerate(cfg.strategies):
         strategy = make_strategy(sspec.name, sspec.params, f"strategies[{k}].params")
         res = run_session(headset, tracked, stream, strategy, cal.body_T_eye,
                           cal.clock_offset_s, cfg.session.loss_timeout_s)
+        user.sessions[sspec.column] = res
         for metric, (value, unit) in session_metrics(res, truth, cfg.metrics,
                                                      rec.name).items():
             rows.append(Row(cfg.experiment, rec.name, 0, "user1", sspec.column, metric, value,
                             unit))
-    return rows, cal_rows
+    return _outputs(cell, rows, cal_rows, [user], None)

@@ -12,6 +12,7 @@ import dataclasses
 import enum
 import hashlib
 import json
+import math
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
@@ -19,6 +20,7 @@ from typing import Any
 from ..config import ExperimentConfig, ScenarioSpec
 from ..params import build_dataclass, to_plain
 from ..recordings import RecordingSpec
+from ..sim import paths as pa
 
 
 class CellKind(enum.StrEnum):
@@ -36,7 +38,7 @@ class Cell:
     seed: int
     run: int
     run_id: int  #: the run's number in the results (runs numbered across seeds)
-    figure: bool  #: draw this cell's top-down figure (the first run of each scenario)
+    figure: bool  #: draw this cell top-down (the first run of each scenario, a recording)
 
     @cached_property
     def experiment(self) -> ExperimentConfig:
@@ -48,6 +50,26 @@ class Cell:
         plain = {f.name: to_plain(getattr(self, f.name)) for f in dataclasses.fields(self)}
         text = json.dumps(plain, sort_keys=True)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    @property
+    def cost(self) -> float:
+        """A rough estimate of the cell's work (user-seconds simulated times what runs on
+        them), so that the longest cells start first and no worker waits at the end."""
+        cfg = self.experiment
+        if self.kind == CellKind.RECORDING:
+            return math.inf  # unknown until read: start them first
+        spec = self.scenario
+        users = spec.users if spec.motion == "multi_user" else 1
+        if spec.duration_s is not None:
+            duration = spec.duration_s
+        elif spec.motion == "multi_user":
+            duration = 30.0 * spec.cycles
+        else:
+            one = pa.path_duration(pa.SINGLE_USER_PATHS[spec.motion](1, cfg.walk))
+            duration = one * spec.repetitions
+        methods = {*cfg.calibration.compare, cfg.calibration.method}
+        calibration = cfg.calibration.duration_s * (5.0 if "graph" in methods else 0.5)
+        return users * (duration * len(cfg.strategies) + calibration)
 
     @property
     def label(self) -> str:
@@ -76,6 +98,6 @@ def plan(cfg: ExperimentConfig) -> list[Cell]:
                 drawn.add(spec.name)
                 cells.append(Cell(plain, CellKind.SIMULATED, spec.name, seed, run,
                                   run + spec.runs * i, figure))
-    cells += [Cell(plain, CellKind.RECORDING, rec.name, 0, 0, 0, False)
+    cells += [Cell(plain, CellKind.RECORDING, rec.name, 0, 0, 0, cfg.figures)
               for rec in cfg.recordings]
     return cells

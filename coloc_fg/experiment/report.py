@@ -8,7 +8,10 @@ from pathlib import Path
 import numpy as np
 
 from ..config import ExperimentConfig, dump_config
+from .figures import experiment_figures
+from .presentation import SHOWN
 from .rows import CALIBRATION_COLUMNS, COLUMNS, CalibrationRow, Row, rows_csv
+from .traces import RunTrace
 
 
 def mean_table(rows: list[Row], metric: str, strategies: list[str]
@@ -33,34 +36,23 @@ def mean_table(rows: list[Row], metric: str, strategies: list[str]
             for key in order]
 
 
-TABLES = (
-    ("ate_rmse_paper", "ATE RMSE vs mocap as received (the paper's measure) [cm]", 100, "{:.2f}"),
-    ("ate_rmse", "ATE RMSE vs ground truth (co-location error) [cm]", 100, "{:.2f}"),
-    ("jumps", "visible jumps (per-frame steps above threshold) [count]", 1, "{:.0f}"),
-    ("max_step_translation", "largest per-frame correction step [cm]", 100, "{:.1f}"),
-    ("display_latency", "displayed pose behind the true head [ms]", 1, "{:.1f}"),
-    ("jitter", "jitter above the cutoff [mm]", 1000, "{:.2f}"),
-    ("fistbump_hand_error", "fist-bump hand-to-hand vector error [cm]", 100, "{:.2f}"),
-    ("remote_head_error", "head-to-head vector error, as seen [cm]", 100, "{:.2f}"),
-)
-
-
 def format_tables(rows: list[Row], calibration_rows: list[CalibrationRow],
                   strategies: list[str]) -> str:
     """The tables printed after a run: one column per strategy (means over seeds, runs), then
     the calibrations (means over users)."""
     lines = []
-    for metric, title, scale, fmt in TABLES:
-        table = mean_table(rows, metric, strategies)
+    for shown in SHOWN:
+        table = mean_table(rows, shown.metric, strategies)
         if not table:
             continue
         width = max(12, *(len(k) for k, _ in table))
         cols = [max(10, len(s)) for s in strategies]
-        lines.append(title)
+        lines.append(shown.heading)
         lines.append("  ".join(["".ljust(width), *(s.rjust(c) for s, c in
                                                   zip(strategies, cols, strict=True))]))
         for key, vals in table:
-            cells = [fmt.format(vals[s] * scale) if s in vals else "-" for s in strategies]
+            cells = [shown.fmt.format(vals[s] * shown.scale) if s in vals else "-"
+                     for s in strategies]
             lines.append("  ".join([key.ljust(width), *(v.rjust(c) for v, c in
                                                        zip(cells, cols, strict=True))]))
         lines.append("")
@@ -88,9 +80,11 @@ def format_tables(rows: list[Row], calibration_rows: list[CalibrationRow],
 
 
 def write_outputs(folder: Path, cfg: ExperimentConfig, rows: list[Row],
-                  calibration_rows: list[CalibrationRow], figures: dict[str, bytes]) -> str:
+                  calibration_rows: list[CalibrationRow], traces: list[RunTrace],
+                  recordings: dict[str, bytes]) -> str:
     """``results.csv``, ``calibration.csv`` (if any calibration ran), ``config.resolved.yaml``,
-    ``tables.txt`` and ``figures/<scenario>.png`` into ``folder``; returns the tables."""
+    ``tables.txt``, the figures (``figures/``, from ``traces``: see :mod:`.figures`) and the
+    rerun recordings (``recordings/``) into ``folder``; returns the tables."""
     folder.mkdir(parents=True, exist_ok=True)
     (folder / "results.csv").write_text(rows_csv(rows, COLUMNS), newline="")
     if calibration_rows:
@@ -99,7 +93,12 @@ def write_outputs(folder: Path, cfg: ExperimentConfig, rows: list[Row],
     (folder / "config.resolved.yaml").write_text(dump_config(cfg))
     tables = format_tables(rows, calibration_rows, [s.column for s in cfg.strategies])
     (folder / "tables.txt").write_text(tables)
-    for name, png in figures.items():
-        (folder / "figures").mkdir(exist_ok=True)
-        (folder / "figures" / f"{name}.png").write_bytes(png)
+    if cfg.figures:
+        strategies = [s.column for s in cfg.strategies]
+        for name, png in experiment_figures(cfg.experiment, rows, traces, strategies).items():
+            (folder / "figures").mkdir(exist_ok=True)
+            (folder / "figures" / name).write_bytes(png)
+    for name, data in recordings.items():
+        (folder / "recordings").mkdir(exist_ok=True)
+        (folder / "recordings" / name).write_bytes(data)
     return tables

@@ -50,14 +50,21 @@ class CalibrationRow:
     unit: str
 
 
-def rows_csv(rows: list[Row] | list[CalibrationRow], columns: tuple[str, ...]) -> str:
-    """The rows as CSV text with a header."""
+def fields(row: Row | CalibrationRow) -> list[str | int]:
+    """A row's CSV fields (the value with full precision)."""
+    values = astuple(row)
+    return [*values[:6], repr(float(values[6])), values[7]]
+
+
+def rows_csv(rows: list[Row] | list[CalibrationRow], columns: tuple[str, ...],
+             extra: list[list[str]] | None = None) -> str:
+    """The rows as CSV text with a header (``columns``, then a field per ``extra`` value:
+    ``extra[i]`` goes with ``rows[i]``)."""
     out = io.StringIO(newline="")
     w = csv.writer(out, lineterminator="\r\n")
     w.writerow(columns)
-    for r in rows:
-        values = astuple(r)
-        w.writerow([*values[:6], repr(float(values[6])), values[7]])
+    for i, r in enumerate(rows):
+        w.writerow([*fields(r), *(extra[i] if extra else [])])
     return out.getvalue()
 
 

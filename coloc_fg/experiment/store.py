@@ -1,5 +1,5 @@
 """Finished cells kept in a results folder, so that an interrupted run resumes: each cell's
-rows, calibration rows and figure, written when the cell ends (see
+rows, calibration rows, trace and rerun recording, written when the cell ends (see
 :class:`coloc_fg.output_folder.OutputFolder`)."""
 
 from __future__ import annotations
@@ -9,7 +9,7 @@ from .cell import CellResult
 from .plan import Cell
 from .rows import CALIBRATION_COLUMNS, COLUMNS, CalibrationRow, Row, parse_rows, rows_csv
 
-ROWS, CALIBRATION, FIGURE = "rows.csv", "calibration.csv", "figure.png"
+ROWS, CALIBRATION, TRACE, RECORDING = "rows.csv", "calibration.csv", "trace.npz", "run.rrd"
 
 
 class CellStore:
@@ -23,15 +23,17 @@ class CellStore:
         files = self.folder.read_cell(cell.key)
         if files is None or ROWS not in files or CALIBRATION not in files:
             return None
-        where = self.folder.path / ".partial" / "cells" / cell.key
+        where = self.folder.cells / cell.key
         return CellResult(cell.key, parse_rows(files[ROWS].decode(), Row, where / ROWS),
                           parse_rows(files[CALIBRATION].decode(), CalibrationRow,
                                      where / CALIBRATION),
-                          files.get(FIGURE))
+                          files.get(TRACE), files.get(RECORDING))
 
     def save(self, cell: Cell, result: CellResult) -> None:
         files = {ROWS: rows_csv(result.rows, COLUMNS).encode(),
                  CALIBRATION: rows_csv(result.calibration_rows, CALIBRATION_COLUMNS).encode()}
-        if result.figure_png is not None:
-            files[FIGURE] = result.figure_png
+        if result.trace is not None:
+            files[TRACE] = result.trace
+        if result.recording is not None:
+            files[RECORDING] = result.recording
         self.folder.write_cell(cell.key, files)

@@ -4,18 +4,29 @@ import pytest
 
 from coloc_fg.config import load_config
 from coloc_fg.errors import ConfigError
-from coloc_fg.experiment import run_experiment
+from coloc_fg.experiment import run_experiment, write_outputs
+from coloc_fg.rrd import entity_rows, verify
 
 from ..conftest import data_file
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[2]
 
 
-def test_quest_pro_ur5e_config_runs_every_strategy_on_the_recording():
+def test_quest_pro_ur5e_config_runs_every_strategy_on_the_recording(tmp_path):
     data_file("quest_pro_ur5e", "center_eye_data_traj1.txt")
-    cfg = load_config(ROOT / "configs" / "quest_pro_ur5e.yaml")
+    cfg = load_config(ROOT / "configs" / "quest_pro_ur5e.yaml", ["figures=true", "rerun=true"])
     with pytest.warns(UserWarning, match="last row is cut off"):
         result = run_experiment(cfg)
+    # a recording gets the figures and the recording a simulated run gets
+    write_outputs(tmp_path, cfg, result.rows, result.calibration_rows, result.traces,
+                  result.recordings)
+    assert sorted(p.name for p in (tmp_path / "figures").iterdir()) == [
+        "summary.png", "traj1_error.png", "traj1_topdown.png"]
+    verify(tmp_path / "recordings" / "traj1.rrd")
+    rows = entity_rows(tmp_path / "recordings" / "traj1.rrd")
+    frames = rows["world/user1/truth/eye"]["Transform3D"]
+    assert frames > 1000 and rows["world/user1/threshold/eye"]["Transform3D"] == frames
+    assert rows["world/user1/reference"]["Transform3D"] > 1000
     value = {(r.strategy, r.metric): r.value for r in result.rows}
     calib = {(r.method, r.metric): r.value for r in result.calibration_rows}
     for strategy in ("one_time", "continuous", "threshold"):

@@ -96,3 +96,19 @@ def test_a_failing_cell_keeps_the_cells_before_it(tmp_path, monkeypatch):
     assert first is not None and list(map(repr, first.rows)) == list(
         map(repr, real(cells[0]).rows))
     assert store.load(cells[2]) is None
+
+
+def test_a_kept_cell_keeps_its_trace_and_recording(tmp_path):
+    """What the figures and the recordings of a resumed run are made of comes back as it
+    was computed."""
+    cfg = load_config(None, [*QUICK, "figures=true", "rerun=true"])
+    cell = plan(cfg)[0]
+    result = cell_module.run_cell(cell)
+    assert result.trace and result.recording
+    folder = OutputFolder.open(tmp_path / "out")
+    folder.begin("x")
+    store = CellStore(folder)
+    store.save(cell, result)
+    back = store.load(cell)
+    assert back.trace == result.trace and back.recording == result.recording
+    assert store.load(plan(load_config(None, QUICK))[0]) is None  # another config

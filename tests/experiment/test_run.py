@@ -71,8 +71,14 @@ def test_cli_run_writes_outputs_and_keeps_existing_results(tmp_path):
     with (out / "calibration.csv").open() as f:
         assert tuple(next(csv.reader(f))) == CALIBRATION_COLUMNS
     assert (out / "config.resolved.yaml").read_text().startswith("experiment: paper")
-    assert (out / "figures" / "patrol.png").stat().st_size > 10_000
-    assert (out / "figures" / "multi_user.png").exists()
+    figures = sorted(p.name for p in (out / "figures").iterdir())
+    assert figures == ["multi_user_error.png", "multi_user_topdown.png", "patrol_error.png",
+                       "patrol_topdown.png", "summary.png"]
+    assert (out / "figures" / "patrol_topdown.png").stat().st_size > 10_000
+    # the final line names every file written, and only those
+    named = proc.stdout.splitlines()[-1].split("files: ")[1].split(", ")
+    assert sorted(named) == sorted(str(p) for p in out.rglob("*") if p.is_file()
+                                   and p.name != ".coloc-fg")
     before = (out / "results.csv").read_bytes()
     # a second run into the same folder is refused and loses nothing
     assert main(args) == 2
@@ -108,3 +114,20 @@ def test_multi_user_graph_calibration_can_share_one_clock_offset():
     assert set(shared) == set(apart) == {"user1", "user2"}
     assert shared["user1"] == shared["user2"] and abs(shared["user1"]) < 1.0  # ms
     assert apart["user1"] != apart["user2"]
+
+
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_a_cells_warning_is_one_line_naming_the_cell(tmp_path, workers):
+    """Warnings travel back with a cell's result, from this process or from a worker."""
+    proc = subprocess.run(
+        [sys.executable, "-m", "coloc_fg.cli", "run", "--out", str(tmp_path / "o"), "--quiet",
+         "--workers", workers, "--set", "mocap.noise_pos_m=0.02",
+         "--set", "calibration.compare=[paper]", "--set", "calibration.duration_s=20",
+         "--set", "scenarios=[{name: patrol, repetitions: 1, duration_s: 20}]",
+         "--set", "strategies=[{name: one_time}]"],
+        capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1, proc.stderr
+    assert lines[0].startswith("coloc-fg: warning: patrol seed 0 run 0: paper: the calibrated "
+                               "model misses the reference by")
