@@ -56,24 +56,23 @@ class RecordingWriter:
         if not len(stamps):
             return
         translation, quat_xyzw = geo.to_pos_quat_xyzw(poses)
-        self.stream.send_columns(path, indexes=self._index(stamps),
-                                 columns=self.rr.Transform3D.columns(translation=translation,
-                                                                quaternion=quat_xyzw))
+        columns = self.rr.Transform3D.columns(translation=translation, quaternion=quat_xyzw)
+        self.stream.send_columns(path, indexes=self._index(stamps), columns=columns)
         if axes:
             self.stream.log(path, self.rr.TransformAxes3D(AXIS_LENGTH_M), static=True)
 
     def scalars(self, path: str, stamps: FloatArray, values: FloatArray) -> None:
         if len(stamps):
-            self.stream.send_columns(path, indexes=self._index(stamps),
-                                     columns=self.rr.Scalars.columns(scalars=np.asarray(values)))
+            columns = self.rr.Scalars.columns(scalars=np.asarray(values))
+            self.stream.send_columns(path, indexes=self._index(stamps), columns=columns)
 
     def events(self, path: str, stamps: Sequence[float], texts: Sequence[str],
                levels: Sequence[str]) -> None:
         """Text-log entries (``levels``: rerun's ``INFO``, ``WARN``, ``ERROR``...)."""
         if len(stamps):
+            columns = self.rr.TextLog.columns(text=list(texts), level=list(levels))
             self.stream.send_columns(path, indexes=self._index(np.asarray(stamps, float)),
-                                     columns=self.rr.TextLog.columns(text=list(texts),
-                                                                level=list(levels)))
+                                     columns=columns)
 
     def path(self, path: str, positions: FloatArray, color: Sequence[int] | None = None
              ) -> None:
