@@ -2,6 +2,7 @@
 text; and the files a run writes."""
 
 import matplotlib.pyplot as plt
+import numpy as np
 import pytest
 
 from coloc_fg.config import load_config
@@ -50,6 +51,22 @@ def test_every_run_has_a_trace_and_only_the_first_of_a_scenario_its_paths(result
     again = RunTrace.from_bytes(patrol.to_bytes())  # what a worker sends and a store keeps
     assert again.series[1].stamps.tolist() == patrol.series[1].stamps.tolist()
     assert abs(again.series[1].error_m - patrol.series[1].error_m).max() < 1e-6
+
+
+def test_the_traced_error_is_the_one_the_metrics_report(result):
+    """The figures draw the same co-location error as ``ate_rmse`` summarises."""
+    ate = {(r.scenario, r.run, r.user, r.strategy): r.value for r in result.rows
+           if r.metric == "ate_rmse"}
+    runs = {("patrol", "seed 0 run 0"): 0, ("multi_user", "seed 0 run 0"): 0,
+            ("patrol", "seed 1 run 0"): 1, ("multi_user", "seed 1 run 0"): 1}
+    checked = 0
+    for trace in result.traces:
+        for s in trace.series:
+            expected = ate[(trace.scenario, runs[(trace.scenario, trace.label)], s.user,
+                            s.strategy)]
+            assert np.sqrt(np.mean(s.error_m ** 2)) == pytest.approx(expected, rel=1e-6)
+            checked += 1
+    assert checked == 2 * (3 + 2 * 3)
 
 
 def test_error_over_time_has_a_panel_per_run_and_user(result):
