@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from . import plots
 from .errors import ConfigError
 from .experiment.rows import COLUMNS
 from .statistics import bootstrap_interval, holm, wilcoxon_p
@@ -169,16 +170,10 @@ def write_comparison(folder: Path, table: ComparisonTable) -> list[Path]:
 def _figure(path: Path, rows: list[dict[str, str]], keys: list[str], metric: str) -> None:
     """The metric against each swept key (or per group, for a run), a line per strategy with
     its 95 % interval band."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     chosen = [r for r in rows if r["metric"] == metric and math.isfinite(float(r["value"]))]
     unit = chosen[0]["unit"] if chosen else ""
     axes_keys = keys or ["scenario"]
-    fig, axes = plt.subplots(1, len(axes_keys), figsize=(5.5 * len(axes_keys), 4.2),
-                             squeeze=False)
+    fig, axes = plots.figure(1, len(axes_keys), (5.5, 4.2))
     strategies = sorted({r["strategy"] for r in chosen})
     for ax, key in zip(axes[0], axes_keys, strict=True):
         xs = sorted({r[key] for r in chosen}, key=_sort_key)
@@ -194,17 +189,13 @@ def _figure(path: Path, rows: list[dict[str, str]], keys: list[str], metric: str
             pos = np.arange(len(xs))
             ax.plot(pos, mean, "o-", color=f"C{k}", label=strategy)
             ax.fill_between(pos, low, high, color=f"C{k}", alpha=0.2)
-        values = np.array([float(r["value"]) for r in chosen])
-        if len(values) and values.min() > 0 and values.max() > 20 * values.min():
-            ax.set_yscale("log")  # one strategy far above the others would flatten them
+        plots.auto_scale(ax, np.array([float(r["value"]) for r in chosen]))
         ax.set_xticks(np.arange(len(xs)), xs)
         ax.set_xlabel(key)
         ax.set_ylabel(f"{metric} [{unit}]")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=9, loc="best")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+        ax.legend(loc="best")
+    plots.save(fig, path)
 
 
 def _sort_key(value: str) -> tuple[int, float | str]:

@@ -33,8 +33,6 @@ Outcome = tuple[int, Any]  #: (index of the item, its result or the exception it
 class Engine:
     """Runs a function over items in this process, in order (the base of every engine)."""
 
-    workers = 1
-
     def run(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[Outcome]:
         for i, item in enumerate(items):
             try:
@@ -98,8 +96,6 @@ class DaskEngine(Engine):
                                             silence_logs=logging.CRITICAL)
             self.client = Client(self.cluster)
             self.where = f"{n} local worker processes"
-        self.workers = max(1, len(self.client.scheduler_info().get("workers", {}))) \
-            if scheduler is not None else (workers or os.cpu_count() or 1)
 
     def run(self, fn: Callable[[Any], Any], items: Sequence[Any]) -> Iterator[Outcome]:
         from distributed import as_completed

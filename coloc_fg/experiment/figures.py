@@ -20,6 +20,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .. import plots
+from ..metrics import rms
 from ..statistics import bootstrap_interval
 from .presentation import SHOWN
 from .rows import Row
@@ -81,17 +82,13 @@ def topdown_figure(scenario: str, trace: RunTrace) -> Figure:
     for ax, s in zip(axes.flat, drawn, strict=False):
         who = f" {s.user}" if len(trace.users) > 1 else ""
         lines = plots.topdown(ax, s.xy, s.truth_xy, s.error_m, vmax,
-                              f"{s.strategy}{who}: RMSE {100 * _rms(s.error_m):.2f} cm")
+                              f"{s.strategy}{who}: RMSE {100 * rms(s.error_m):.2f} cm")
     plots.hide_unused(axes, len(drawn))
     if lines is not None:
         plots.error_colorbar(fig, lines, axes, vmax, "co-location error [cm]")
     fig.suptitle(f"{scenario}, {trace.label}: the displayed path coloured by its co-location "
                  "error (grey: the truth); insets: around the largest error", fontsize=11)
     return fig
-
-
-def _rms(values: np.ndarray) -> float:
-    return float(np.sqrt(np.mean(np.square(values)))) if len(values) else math.nan
 
 
 def _group(row: Row, multi: set[str]) -> str:
