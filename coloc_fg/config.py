@@ -23,9 +23,10 @@ from .calibration import CalibrationMethod
 from .errors import ConfigError
 from .params import build_dataclass, to_plain
 from .recordings import RecordingSpec
-from .sharing import Network
+from .sharing import SharingSpec
 from .sim.headset import HeadsetModel
 from .sim.mocap import MocapModel
+from .sim.network import Network
 from .sim.walk import WalkParams
 from .strategies import registry as strategy_registry
 
@@ -160,6 +161,7 @@ class ExperimentConfig:
     calibration: CalibrationSpec = field(default_factory=CalibrationSpec)
     session: SessionSpec = field(default_factory=SessionSpec)
     network: Network = field(default_factory=Network)
+    sharing: SharingSpec = field(default_factory=SharingSpec)
     metrics: MetricsSpec = field(default_factory=MetricsSpec)
     figures: bool = True  #: write the figures (PNG: error over time, top-down, summary)
     rerun: bool = False  #: write a rerun recording (.rrd) of every run into recordings/

@@ -2,7 +2,9 @@
 
 The paper measured the mocap's latency behind the virtual camera this way (7 frames at 100 Hz,
 ~70 ms); the calibration estimates the clock offset between mocap and headset with it, and the
-experiments measure how far a displayed pose lags the true head.
+experiments measure how far a displayed pose lags the true head. :func:`delay_by_regression`
+is the cheap first-order measure for two trajectories on the same stamps (a remote user's
+rendering behind what that user displays).
 """
 
 from __future__ import annotations
@@ -190,3 +192,26 @@ def estimate_latency(
         latency = float(res.x)
     return LatencyResult(latency_s=latency, lag_frames=best, frame_s=frame_s,
                          correlation=results[best + max_lag][1])
+
+
+def delay_by_regression(reference: Trajectory, delayed: Trajectory,
+                        cutoff_hz: float = 4.0) -> float:
+    """How far ``delayed`` lags ``reference`` [s], both sampled at the same uniform stamps: the
+    delay d that best explains their difference as motion, ``delayed - reference ~ -d v``
+    (least squares, v the reference's velocity low-passed at ``cutoff_hz``). To first order
+    ``reference(t - d) = reference(t) - d v(t)``; it needs no search over lags, so it is the
+    cheap measure for many renderings of one motion (the lag of a remote user's rendering)."""
+    from scipy.signal import butter, sosfiltfilt
+
+    if len(reference) != len(delayed) or not np.array_equal(reference.stamps, delayed.stamps):
+        raise TrajectoryError(f"{reference.name} and {delayed.name} must share their stamps")
+    if len(reference) < 4 * MIN_SAMPLES:
+        raise TrajectoryError(f"a delay needs at least {4 * MIN_SAMPLES} samples, "
+                              f"got {len(reference)}")
+    rate = reference.rate_hz()
+    v = np.gradient(reference.positions, reference.stamps, axis=0)
+    v = sosfiltfilt(butter(4, min(cutoff_hz, 0.4 * rate), fs=rate, output="sos"), v, axis=0)
+    power = float(np.sum(v * v))
+    if power == 0.0:
+        raise TrajectoryError(f"{reference.name} does not move: no delay can be measured")
+    return -float(np.sum((delayed.positions - reference.positions) * v)) / power

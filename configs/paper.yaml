@@ -40,5 +40,14 @@ calibration:
   # multi-user runs: graph calibrates all users in one graph with one clock offset
   shared_clock_offset: false
 
+network:
+  preset: lan             # lan, congested_wifi or ideal; values given beside it override it
+  clock_offset_s: 600.0   # each headset's clock is off true time by up to this ...
+  clock_drift_ppm: 20.0   # ... and drifts by up to this
+
+sharing:
+  method: kalman          # how users render each other: newest, interpolate, extrapolate, kalman
+  compare: [newest, interpolate, extrapolate, kalman]   # also evaluated, as <metric>@<method>
+
 figures: true             # figures/: error over time per run, top-down views, the summary
 rerun: false              # true (or coloc-fg run --rerun): a rerun recording of every run

@@ -4,7 +4,9 @@ import numpy as np
 import pytest
 
 from coloc_fg import geometry as geo
-from coloc_fg.latency import estimate_latency
+from coloc_fg.errors import TrajectoryError
+from coloc_fg.latency import delay_by_regression, estimate_latency
+from coloc_fg.trajectory import Trajectory
 
 from .conftest import random_trajectory
 
@@ -44,3 +46,23 @@ def test_latency_grid_never_steps_past_the_common_span():
     truth = random_trajectory(11, n=len(t)).replace(stamps=t)
     res = estimate_latency(truth, truth.shifted(0.05), signal="velocity")
     assert res.latency_s == pytest.approx(0.05, abs=5e-4)
+
+
+def test_delay_by_regression_recovers_a_known_delay():
+    t = np.arange(3000) / 100.0
+    w = 2 * np.pi * 0.5
+
+    def traj(shift: float) -> Trajectory:
+        pos = np.stack([np.sin(w * (t - shift)), np.cos(0.7 * w * (t - shift)),
+                        np.zeros_like(t)], axis=1)
+        return Trajectory(t, geo.make_pose(np.eye(3), pos))
+
+    for d in (0.0, 0.04, -0.02, 0.1):
+        # first order: sin(w d) / w, within (w d)^2 / 6 of d
+        assert delay_by_regression(traj(0.0), traj(d)) == pytest.approx(d, abs=2e-3)
+    assert delay_by_regression(traj(0.0), traj(0.0)) == 0.0
+    with pytest.raises(TrajectoryError, match="share their stamps"):
+        delay_by_regression(traj(0.0), traj(0.0)[:100])
+    still = Trajectory(t, np.tile(np.eye(4), (len(t), 1, 1)))
+    with pytest.raises(TrajectoryError, match="does not move"):
+        delay_by_regression(still, still)

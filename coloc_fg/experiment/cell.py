@@ -21,6 +21,7 @@ from ..recordings import FileSpec, ReferenceSpec
 from ..reference import ReferenceStream
 from ..session import run_session
 from ..sim import SimConfig, SimUser, simulate
+from ..sim.network import simulate_links
 from ..sim.paths import ROOM_HALF_SIZE_M
 from ..strategies import make_strategy
 from ..trajectory import Trajectory
@@ -113,6 +114,8 @@ def run_simulated(cell: Cell) -> CellResult:
     calibrations, cal_rows = calibrate_run(cfg, spec, sc, cell.seed, cell.run, run_id)
     rows: list[Row] = []
     users = [_user_run(user, cfg.mocap.clock_offset_s) for user in sc.users]
+    links = simulate_links(sc.stamps, len(sc.users), cfg.network, cfg.sharing.ping_hz,
+                           [cell.seed, cell.run, 7])[0] if len(sc.users) > 1 else {}
     for k, sspec in enumerate(cfg.strategies):
         per_user = []
         for i, user in enumerate(sc.users):
@@ -128,8 +131,7 @@ def run_simulated(cell: Cell) -> CellResult:
                 rows.append(Row(cfg.experiment, spec.name, run_id, user.name, sspec.column,
                                 metric, value, unit))
         if len(sc.users) > 1:
-            rng = np.random.default_rng([cell.seed, cell.run, k, 7])
-            for uname, metrics in multi_user_metrics(sc, per_user, cfg, rng).items():
+            for uname, metrics in multi_user_metrics(sc, per_user, cfg, links).items():
                 for metric, (value, unit) in metrics.items():
                     rows.append(Row(cfg.experiment, spec.name, run_id, uname, sspec.column,
                                     metric, value, unit))

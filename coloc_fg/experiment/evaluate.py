@@ -16,20 +16,31 @@ Metrics (unit), per user, over the frames from the first TRACK on:
 ``fistbump_hand_error`` (m)    multi-user: mean over fist bumps of the error of the vector from
                                the user's own right hand to the other's, as the user sees them
 ``remote_head_error`` (m)      multi-user: RMS error of the vector from the user's eye to the
-                               other's head, as seen (the other rendered from shared poses)
+                               other's head, as seen (the other rendered from shared packets
+                               by ``sharing.method``: :mod:`coloc_fg.sharing`)
+``remote_hand_error`` (m)      multi-user: the same for the other's two hands, over all frames
+``remote_jitter`` (m)          multi-user: RMS of the other's rendered head position above
+                               ``metrics.jitter_cutoff_hz``
+``remote_delay`` (ms)          multi-user: how far the other's rendered head lags the head the
+                               other displays (by regression on its velocity; below zero: it
+                               leads)
+``<metric>@<method>``          the four above for each method of ``sharing.compare``
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ..clock_sync import estimate_clock
 from ..config import ExperimentConfig, MetricsSpec
 from ..errors import ColocError
-from ..latency import estimate_latency
+from ..geometry import FloatArray
+from ..latency import delay_by_regression, estimate_latency
 from ..metrics import ate_paired, correction_steps, jitter, relative_vector_error, rms
 from ..session import SessionResult, State
-from ..sharing import receive_indices, render_remote
+from ..sharing import BODIES, PacketLog, render, sender_velocity
 from ..sim import Scenario
+from ..sim.network import Link
 from ..trajectory import Trajectory
 
 Metrics = dict[str, tuple[float, str]]  #: metric name -> (value, unit)
@@ -69,35 +80,95 @@ def session_metrics(res: SessionResult, world_T_eye: Trajectory, spec: MetricsSp
     return out
 
 
+def _remote_log(link: Link, session: SessionResult, track_T_bodies: list[FloatArray],
+                stamps: FloatArray) -> PacketLog:
+    """The packets of ``link`` a receiver renders from: those sent while the sender was
+    aligned (active), carrying its displayed head and hands and their velocities."""
+    keep = session.active[link.frames]
+    frames = link.frames[keep]
+    world_T_track = session.world_T_track.poses
+    poses = np.stack([session.displayed.poses]
+                     + [world_T_track @ t for t in track_T_bodies[1:]], axis=1)
+    velocity = np.stack([sender_velocity(stamps, world_T_track, t) for t in track_T_bodies],
+                        axis=1)
+    return PacketLog(link.arrival_s[keep], link.capture_s[keep], poses[frames],
+                     velocity[frames], BODIES)
+
+
+def _remote_metrics(seen: FloatArray, shown: FloatArray, me_true: FloatArray,
+                    me_shown: FloatArray, other_true: list[FloatArray], stamps: FloatArray,
+                    mask: np.ndarray, spec: MetricsSpec) -> tuple[FloatArray, FloatArray,
+                                                                   float, float]:
+    """Head and hand vector errors (per frame), jitter [m] and delay [ms] of one rendering."""
+    ok = mask & np.isfinite(seen[:, 0, 0, 3])
+    head = relative_vector_error(me_true[ok], other_true[0][ok], me_shown[ok],
+                                 seen[ok, 0, :3, 3])
+    hands = np.concatenate([relative_vector_error(me_true[ok], other_true[b][ok],
+                                                  me_shown[ok], seen[ok, b, :3, 3])
+                            for b in (1, 2)])
+    rendered = Trajectory(stamps[ok], seen[ok, 0], "world", "remote_head")
+    try:
+        delay = 1000 * delay_by_regression(Trajectory(stamps[ok], shown[ok], "world", "head"),
+                                           rendered)
+    except ColocError:
+        delay = float("nan")
+    return head, hands, jitter(rendered, spec.jitter_cutoff_hz), delay
+
+
 def multi_user_metrics(sc: Scenario, sessions: list[SessionResult], cfg: ExperimentConfig,
-                       rng: np.random.Generator) -> dict[str, Metrics]:
-    """Per receiving user: fist-bump hand error and remote head error, as seen."""
+                       links: dict[tuple[int, int], Link]) -> dict[str, Metrics]:
+    """Per receiving user, over the frames both users are aligned: the errors of the vectors
+    from the user's eye to the other's head and hands, as seen (the other rendered from the
+    shared packets by each method of ``sharing``), the rendered head's jitter and delay, and
+    the fist-bump hand error. The configured method's figures carry the plain names, every
+    compared method's ``<name>@<method>``."""
     stamps = sc.stamps
-    shown_head = [s.displayed.poses for s in sessions]
-    shown_hand = [s.world_T_track.poses @ u.headset.track_T_rhand.poses
-                  for s, u in zip(sessions, sc.users, strict=True)]
-    out: dict[str, Metrics] = {}
+    spec = cfg.sharing
+    methods = list(dict.fromkeys([spec.method, *spec.compare]))
     bump_idx = np.clip(np.searchsorted(stamps, sc.fistbump_stamps), 0, len(stamps) - 1)
+    bodies = [[u.headset.track_T_eye.poses, u.headset.track_T_lhand.poses,
+               u.headset.track_T_rhand.poses] for u in sc.users]
+    shown_rhand = [s.world_T_track.poses @ b[2] for s, b in zip(sessions, bodies, strict=True)]
+    out: dict[str, Metrics] = {}
     for i, me in enumerate(sc.users):
-        head_err, hand_err = [], []
+        me_true = me.truth.world_T_eye.positions
+        me_shown = sessions[i].displayed.poses[:, :3, 3]
+        found: dict[str, list] = {m: [[], [], [], []] for m in methods}
+        bump_err = []
         for j, other in enumerate(sc.users):
             if i == j:
                 continue
-            idx = receive_indices(stamps, stamps, cfg.network, rng)
-            seen_head = render_remote(shown_head[j], idx)
-            seen_hand = render_remote(shown_hand[j], idx)
-            both = sessions[i].active & sessions[j].active & np.isfinite(seen_head[:, 0, 3])
-            head_err.append(relative_vector_error(
-                me.truth.world_T_eye.positions[both], other.truth.world_T_eye.positions[both],
-                shown_head[i][both, :3, 3], seen_head[both, :3, 3]))
-            k = bump_idx[both[bump_idx]]
-            hand_err.append(relative_vector_error(
-                me.truth.world_T_rhand.positions[k], other.truth.world_T_rhand.positions[k],
-                shown_hand[i][k, :3, 3], seen_hand[k, :3, 3]))
-        heads, hands = np.concatenate(head_err), np.concatenate(hand_err)
-        out[me.name] = {
-            "remote_head_error": (rms(heads), "m"),
-            "fistbump_hand_error": (float(np.mean(hands)) if len(hands) else float("nan"),
-                                    "m"),
-        }
+            link = links[(i, j)]
+            clock = estimate_clock(link.pings, link.capture_s, link.arrival_s,
+                                   spec.clock_window_s)
+            log = _remote_log(link, sessions[j], bodies[j], stamps)
+            truth = [other.truth.world_T_eye.positions, other.truth.world_T_lhand.positions,
+                     other.truth.world_T_rhand.positions]
+            both = sessions[i].active & sessions[j].active
+            for m in methods:
+                seen = render(log, clock, link.frame_s, m, spec)
+                for acc, value in zip(found[m], _remote_metrics(
+                        seen, sessions[j].displayed.poses, me_true, me_shown, truth, stamps,
+                        both, cfg.metrics), strict=True):
+                    acc.append(value)
+                if m == spec.method:
+                    k = bump_idx[both[bump_idx] & np.isfinite(seen[bump_idx, 2, 0, 3])]
+                    bump_err.append(relative_vector_error(
+                        me.truth.world_T_rhand.positions[k],
+                        other.truth.world_T_rhand.positions[k], shown_rhand[i][k, :3, 3],
+                        seen[k, 2, :3, 3]))
+        metrics: Metrics = {}
+        for m in methods:
+            heads, hands, jitters, delays = found[m]
+            figures = {"remote_head_error": (rms(np.concatenate(heads)), "m"),
+                       "remote_hand_error": (rms(np.concatenate(hands)), "m"),
+                       "remote_jitter": (float(np.mean(jitters)), "m"),
+                       "remote_delay": (float(np.mean(delays)), "ms")}
+            if m == spec.method:
+                metrics.update(figures)
+            metrics.update({f"{k}@{m}": v for k, v in figures.items()})
+        hands = np.concatenate(bump_err)
+        metrics["fistbump_hand_error"] = (float(np.mean(hands)) if len(hands)
+                                          else float("nan"), "m")
+        out[me.name] = metrics
     return out

@@ -29,4 +29,10 @@ SHOWN = (
     Shown("jitter", "jitter above the cutoff", 1000, "mm", "{:.2f}"),
     Shown("fistbump_hand_error", "fist-bump hand-to-hand vector error", 100, "cm", "{:.2f}"),
     Shown("remote_head_error", "head-to-head vector error, as seen", 100, "cm", "{:.2f}"),
+    Shown("remote_hand_error", "head-to-hands vector error, as seen", 100, "cm", "{:.2f}"),
+    Shown("remote_jitter", "remote head's jitter above the cutoff, as seen", 1000, "mm",
+          "{:.2f}"),
+    Shown("remote_delay", "remote head behind the one its user sees", 1, "ms", "{:.1f}"),
 )
+#: the multi-user figures also given per rendering method (``<metric>@<method>``)
+PER_METHOD = ("remote_head_error", "remote_hand_error", "remote_jitter", "remote_delay")

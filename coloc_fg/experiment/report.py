@@ -3,13 +3,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 
 import numpy as np
 
 from ..config import ExperimentConfig, dump_config
 from .figures import experiment_figures
-from .presentation import SHOWN
+from .presentation import PER_METHOD, SHOWN
 from .rows import CALIBRATION_COLUMNS, COLUMNS, CalibrationRow, Row, rows_csv
 from .traces import RunTrace
 
@@ -36,13 +37,28 @@ def mean_table(rows: list[Row], metric: str, strategies: list[str]
             for key in order]
 
 
+def method_table(rows: list[Row], metric: str, strategies: list[str]
+                 ) -> list[tuple[str, dict[str, float]]]:
+    """:func:`mean_table` of ``metric`` per rendering method (from ``<metric>@<method>``):
+    rows ``<scenario> <user> <method>``."""
+    methods = list(dict.fromkeys(r.metric.partition("@")[2] for r in rows
+                                 if r.metric.startswith(f"{metric}@")))
+    tables = [(m, mean_table(rows, f"{metric}@{m}", strategies)) for m in methods]
+    keys = list(dict.fromkeys(key for _, table in tables for key, _ in table))
+    return [(f"{key} {m}", vals) for key in keys for m, table in tables
+            for k, vals in table if k == key]
+
+
 def format_tables(rows: list[Row], calibration_rows: list[CalibrationRow],
                   strategies: list[str]) -> str:
-    """The tables printed after a run: one column per strategy (means over seeds, runs), then
-    the calibrations (means over users)."""
+    """The tables printed after a run: one column per strategy (means over seeds, runs), the
+    multi-user figures per rendering method, then the calibrations (means over users)."""
     lines = []
-    for shown in SHOWN:
-        table = mean_table(rows, shown.metric, strategies)
+    by_method = [(dataclasses.replace(shown, title=f"{shown.title}, by rendering method"),
+                  method_table(rows, shown.metric, strategies))
+                 for shown in SHOWN if shown.metric in PER_METHOD]
+    for shown, table in [(s, mean_table(rows, s.metric, strategies)) for s in SHOWN] \
+            + by_method:
         if not table:
             continue
         width = max(12, *(len(k) for k, _ in table))

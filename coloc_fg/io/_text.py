@@ -53,10 +53,12 @@ def numbered_rows(
         yield number, [f.strip() for f in fields]
 
 
-def parse_floats(path: str | Path, line: int, fields: list[str], what: str) -> list[float]:
-    """Fields as finite floats, or a :class:`FormatError` naming the field."""
+def parse_floats(path: str | Path, line: int, fields: list[str], what: str,
+                 first: int = 1) -> list[float]:
+    """Fields as finite floats, or a :class:`FormatError` naming the field (``first``: the
+    number of ``fields[0]`` on its line)."""
     out = []
-    for i, f in enumerate(fields):
+    for i, f in enumerate(fields, start=first - 1):
         try:
             v = float(f)
         except ValueError:

@@ -97,8 +97,9 @@ def test_summary_has_a_panel_per_metric_with_the_papers_figure(result):
     panels = [ax for ax in fig.axes if ax.get_visible()]
     labels = {ax.get_ylabel() for ax in panels}
     assert {"ate_rmse [cm]", "ate_rmse_paper [cm]", "jumps [count]", "jitter [mm]",
-            "remote_head_error [cm]"} <= labels
-    assert len(panels) == 8
+            "remote_head_error [cm]", "remote_hand_error [cm]", "remote_jitter [mm]",
+            "remote_delay [ms]"} <= labels
+    assert len(panels) == 11
     assert "the paper (threshold)" in {t.get_text() for t in fig.legends[0].get_texts()}
     assert _legible(fig) >= 9
     plt.close(fig)

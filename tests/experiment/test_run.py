@@ -9,6 +9,8 @@ import pytest
 from coloc_fg.cli import main
 from coloc_fg.config import load_config
 from coloc_fg.experiment import CALIBRATION_COLUMNS, COLUMNS, run_experiment
+from coloc_fg.experiment.report import format_tables
+from coloc_fg.sharing import RenderMethod
 
 SMALL = ["seeds=[0]", "calibration.compare=[paper]", "calibration.duration_s=30",
          "scenarios=[{name: patrol, repetitions: 1}, {name: multi_user, cycles: 1}]"]
@@ -16,6 +18,9 @@ SMALL = ["seeds=[0]", "calibration.compare=[paper]", "calibration.duration_s=30"
 SINGLE = {"ate_rmse", "ate_rmse_paper", "latency_estimate", "display_latency",
           "max_step_translation", "max_step_rotation", "jumps", "jitter", "corrections",
           "error_frames"}
+
+
+REMOTE = {"remote_head_error", "remote_hand_error", "remote_jitter", "remote_delay"}
 
 
 @pytest.fixture(scope="module")
@@ -30,8 +35,9 @@ def test_every_user_and_strategy_has_every_metric(result):
     for strategy in ("one_time", "continuous", "threshold"):
         assert SINGLE <= by[("patrol", "user1", strategy)]
         for user in ("user1", "user2"):
-            assert SINGLE | {"fistbump_hand_error", "remote_head_error"} \
-                <= by[("multi_user", user, strategy)]
+            assert SINGLE | {"fistbump_hand_error"} | REMOTE | {
+                f"{m}@{k}" for m in REMOTE for k in RenderMethod} \
+                == by[("multi_user", user, strategy)]
     calib = {}
     for r in result.calibration_rows:
         calib.setdefault((r.scenario, r.user, r.method), set()).add(r.metric)
@@ -53,6 +59,27 @@ def test_strategies_differ_as_they_should(result):
     cal = next(r.value for r in result.calibration_rows
                if r.metric == "calib_translation_error" and r.method == "paper")
     assert cal < 0.01
+
+
+def test_remote_users_are_seen_where_they_are_now(result):
+    """The default network (lan): the default rendering (kalman) of a smoothed user within
+    1 cm (head) and 1.5 cm (hands), better and smoother than the newest packet, on time."""
+    def val(metric, user, strategy="smoothed"):
+        return next(r.value for r in result.rows if r.metric == metric and r.user == user
+                    and r.strategy == strategy and r.scenario == "multi_user")
+
+    for user in ("user1", "user2"):
+        assert val("remote_head_error", user) == val("remote_head_error@kalman", user)
+        assert val("remote_head_error", user) < 0.01
+        assert val("remote_hand_error", user) < 0.015
+        for metric in ("remote_head_error", "remote_hand_error", "remote_jitter"):
+            assert val(f"{metric}@kalman", user) < val(f"{metric}@newest", user)
+        assert 15 < val("remote_delay@newest", user) < 40  # 15 ms latency + 10 ms sending
+        assert abs(val("remote_delay@kalman", user)) < 5
+        assert 90 < val("remote_delay@interpolate", user) < 110  # its 100 ms buffer
+    tables = format_tables(result.rows, [], ["threshold", "smoothed"])
+    assert "head-to-head vector error, as seen, by rendering method [cm]" in tables
+    assert "multi_user user2 interpolate" in tables
 
 
 def test_cli_run_writes_outputs_and_keeps_existing_results(tmp_path):
