@@ -195,6 +195,9 @@ class ExperimentConfig:
                                  f"known: {', '.join(strategy_registry.names())}")
             params = strategy_registry.get(s.name).build_params(s.params,
                                                                 f"strategies[{i}].params")
+            if self.recordings and getattr(params, "oracle", False):
+                raise ValueError(f"strategies[{i}].params.oracle: recordings have no true "
+                                 "drift to hand over; use the oracle on simulated runs only")
             resolved.append(StrategySpec(s.name, s.label, to_plain(params)))
         object.__setattr__(self, "strategies", resolved)
 

@@ -1,9 +1,16 @@
 """How a headset's tracking frame drifts against the room: the random walks of SLAM.
 
-One home for the drift's variance: the simulator draws its drift from it
-(:mod:`coloc_fg.sim.headset`), and the estimators weigh their measurements against it
-(:mod:`coloc_fg.backends`, :mod:`coloc_fg.calibration.graph`). Over a time ``dt`` [s] in which
-the eye walks ``ds`` [m]:
+One home for the drift's variance *model*: the simulator draws its drift from one
+(:mod:`coloc_fg.sim.headset`, ``HeadsetModel.drift``), and the estimators weigh their
+measurements against their own (``drift`` in the backends' params and in
+:class:`~coloc_fg.calibration.graph.BatchParams`), whose defaults are this class's: what a
+Meta Quest 2 typically does in a room-scale walking study (centimetre-level drift over a few
+minutes, yaw well under a degree: Holzwarth et al. 2021, "Comparing the accuracy and precision
+of SteamVR Tracking 2.0 and Oculus Quest 2 in a room scale setup"; Jost et al. 2021 on Quest
+drift). The two are separate values: changing the simulated headset does not change what the
+estimators assume (only the ``oracle`` of ``smoothed`` hands them the truth;
+``tests/strategies/test_oracle.py``). Over a time ``dt`` [s] in which the eye walks ``ds``
+[m]:
 
 - position: a random walk per axis, variance ``pos_rw_per_sqrt_s^2 dt + pos_rw_per_sqrt_m^2 ds``
   horizontally, ``vertical_factor^2`` times that vertically;

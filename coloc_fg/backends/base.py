@@ -27,7 +27,8 @@ class Backend(ABC):
     """An online estimator of one headset's drifting alignment ``world_T_track``.
 
     A backend is made as ``Backend(params, drift)`` (its ``Params`` dataclass, checked, and a
-    :class:`~coloc_fg.drift.DriftModel`, or None for the default) and then fed, in time order:
+    :class:`~coloc_fg.drift.DriftModel`, or None for its params' ``drift``, if they have
+    one, else the default) and then fed, in time order:
     """
 
     name: ClassVar[str] = "backend"
@@ -38,7 +39,7 @@ class Backend(ABC):
 
     def __init__(self, params: Any = None, drift: DriftModel | None = None):
         self.params = params if params is not None else self.Params()
-        self.drift = drift or DriftModel()
+        self.drift = drift or getattr(self.params, "drift", None) or DriftModel()
 
     @abstractmethod
     def reset(self, body_T_eye: FloatArray, clock_offset_s: float = 0.0) -> None:

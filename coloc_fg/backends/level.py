@@ -19,7 +19,7 @@ from __future__ import annotations
 
 from abc import abstractmethod
 from collections import deque
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -133,6 +133,9 @@ class LevelFilter(Backend):
         self_calibrate: bool = False
         calibrate_window_s: float = 60.0  #: ... from at most this much recent history [s]
         calibrate_every_s: float = 10.0  #: ... this often [s]
+        #: the SLAM drift this backend assumes (its own defaults, not the simulator's:
+        #: :class:`~coloc_fg.drift.DriftModel`); ``backend_params: {drift: {...}}``
+        drift: DriftModel = field(default_factory=DriftModel)
 
         def __post_init__(self) -> None:
             for name in ("meas_pos_m", "meas_yaw_deg", "gate_sigma", "calibrate_window_s",

@@ -36,7 +36,7 @@ on longer keyframes), and solve there. Jumps are first judged with the initial
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -75,6 +75,9 @@ class BatchParams:
     jump_deg: float = 0.5  #: ... or [deg]
     jump_window_s: float = 0.3  #: ... over this long
     first_pass_jump_scale: float = 2.5  #: looser while body_T_eye is still the initial guess
+    #: the SLAM drift the graph assumes between keyframes (its own defaults, not the
+    #: simulator's); a ``drift`` argument overrides it
+    drift: DriftModel = field(default_factory=DriftModel)
 
 
 @dataclass(frozen=True)
@@ -317,7 +320,7 @@ def calibrate_users(recordings: list[tuple[Trajectory, Trajectory]],
     if not recordings:
         raise ValueError("calibrate_users needs at least one recording")
     params = params or BatchParams()
-    drift = drift or DriftModel()
+    drift = drift or params.drift
     if clock_offset_s is not None:
         offsets = [clock_offset_s] * len(recordings)
     else:

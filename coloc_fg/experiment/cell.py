@@ -17,6 +17,7 @@ from ..config import ExperimentConfig, ScenarioSpec
 from ..errors import ColocError
 from ..io import read_trajectory, references
 from ..mocap import MocapStream
+from ..params import to_plain
 from ..recordings import FileSpec, ReferenceSpec
 from ..reference import ReferenceStream
 from ..session import run_session
@@ -118,8 +119,9 @@ def run_simulated(cell: Cell) -> CellResult:
                            [cell.seed, cell.run, 7])[0] if len(sc.users) > 1 else {}
     for k, sspec in enumerate(cfg.strategies):
         per_user = []
+        params = with_oracle(sspec.params, cfg)
         for i, user in enumerate(sc.users):
-            strategy = make_strategy(sspec.name, sspec.params, f"strategies[{k}].params")
+            strategy = make_strategy(sspec.name, params, f"strategies[{k}].params")
             body_T_eye, clock_offset = calibrations[i]
             res = run_session(user.headset.track_T_eye, user.headset.tracked, user.mocap,
                               strategy, body_T_eye, clock_offset,
@@ -136,6 +138,15 @@ def run_simulated(cell: Cell) -> CellResult:
                     rows.append(Row(cfg.experiment, spec.name, run_id, uname, sspec.column,
                                     metric, value, unit))
     return _outputs(cell, rows, cal_rows, users, ROOM_HALF_SIZE_M)
+
+
+def with_oracle(params: dict, cfg: ExperimentConfig) -> dict:
+    """A strategy's params, with the simulator's true drift handed to its backend if they ask
+    for the oracle (``oracle: true``; see :class:`~coloc_fg.strategies.smoothed.Smoothed`)."""
+    if not params.get("oracle"):
+        return params
+    return {**params, "backend_params": {**params["backend_params"],
+                                         "drift": to_plain(cfg.headset.drift)}}
 
 
 def _user_run(user: SimUser, clock_offset_s: float) -> UserRun:

@@ -5,9 +5,9 @@ aligned tracking frame whose origin and yaw relative to the room are unknown. Th
 frame k with time step dt and distance walked ds:
 
 - **yaw drift** psi: a random walk, ``d psi ~ N(0, yaw_rw_t^2 dt + yaw_rw_d^2 ds)``
-  (:class:`coloc_fg.drift.DriftModel`, whose variances the estimators use too); the
-  reported motion increments are rotated by -psi, so a yaw error turns into a position error
-  that grows with the distance walked, as with real SLAM;
+  (:class:`coloc_fg.drift.DriftModel`; the estimators assume their own, of the same
+  defaults); the reported motion increments are rotated by -psi, so a yaw error turns into a
+  position error that grows with the distance walked, as with real SLAM;
 - **position drift** b: a 3-D random walk, ``db ~ N(0, pos_rw_t^2 dt + pos_rw_d^2 ds)`` per
   horizontal axis (``vertical_factor`` times that vertically);
 - **relocalisation**: tracking is lost at Poisson times (``reloc_per_min``) for

@@ -49,6 +49,10 @@ class Smoothed(Strategy):
         #: hide a correction (a relocalisation moves the reported pose by centimetres at once)
         max_head_speed_mps: float = 3.0
         max_head_turn_dps: float = 600.0
+        #: an ORACLE, never a default: on simulated runs the backend is handed the drift the
+        #: simulator draws (``backend_params.drift`` := ``headset``'s random walks), so that
+        #: the cost of not knowing it can be measured; refused with recordings
+        oracle: bool = False
 
         def __post_init__(self) -> None:
             for key in ("max_translation_mps", "max_rotation_dps", "translation_gain",
@@ -67,6 +71,9 @@ class Smoothed(Strategy):
             raise ConfigError(f"{path}.backend: {exc}") from None
         checked = build_dataclass(backend.Params, params.backend_params,
                                   f"{path}.backend_params")
+        if params.oracle and not hasattr(checked, "drift"):
+            raise ConfigError(f"{path}.oracle: backend {params.backend!r} takes no drift "
+                              "model (backend_params.drift) to hand the truth to")
         return dataclasses.replace(params, backend_params=to_plain(checked))
 
     def reset(self, context: SessionContext) -> None:
