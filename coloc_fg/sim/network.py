@@ -55,6 +55,10 @@ class LinkModel:
             raise ValueError(f"loss must be in [0, 1), got {self.loss}")
         if not 1.0 <= self.loss_burst <= 1000.0:
             raise ValueError(f"loss_burst must be in [1, 1000] packets, got {self.loss_burst}")
+        if self.loss > 0 and not self.loss_burst > self.loss / (1.0 - self.loss):
+            raise ValueError(f"loss_burst must be above loss / (1 - loss) = "
+                             f"{self.loss / (1.0 - self.loss):.3g} packets for a loss of "
+                             f"{self.loss}, got {self.loss_burst}")
         for name in ("latency_ms", "jitter_ms", "stall_ms"):
             if not 0.0 <= getattr(self, name) <= 10_000.0:
                 raise ValueError(f"{name} must be in [0, 10000] ms, got {getattr(self, name)}")
@@ -128,10 +132,7 @@ def _lost(n: int, link: LinkModel, rng: np.random.Generator) -> np.ndarray:
     if link.loss == 0.0 or n == 0:
         return np.zeros(n, dtype=bool)
     leave_bad = 1.0 / link.loss_burst
-    enter_bad = link.loss * leave_bad / (1.0 - link.loss)
-    if enter_bad >= 1.0:
-        raise ValueError(f"network: a loss of {link.loss} cannot come in bursts of "
-                         f"{link.loss_burst} packets; lower loss_burst")
+    enter_bad = link.loss * leave_bad / (1.0 - link.loss)  # < 1: LinkModel checks it
     u = rng.uniform(size=n)
     lost = np.empty(n, dtype=bool)
     bad = rng.uniform() < link.loss

@@ -49,9 +49,10 @@ def test_losses_come_in_bursts_of_the_mean_length():
     assert lost.mean() == pytest.approx(0.1, abs=0.01)
     starts = np.flatnonzero(np.diff(lost.astype(int)) == 1)
     assert lost.sum() / len(starts) == pytest.approx(4.0, rel=0.1)
-    with pytest.raises(ValueError, match="lower loss_burst"):
-        deliver(np.arange(10.0), dataclasses.replace(link, loss=0.9, loss_burst=1.0),
-                np.random.default_rng(0))
+    with pytest.raises(ValueError, match=r"loss_burst must be above loss / \(1 - loss\) = 9"):
+        dataclasses.replace(link, loss=0.9, loss_burst=1.0)
+    with pytest.raises(ConfigError, match="network: loss_burst must be above"):
+        load_config(None, ["network.loss=0.9"])
 
 
 def test_a_stall_holds_back_what_would_arrive_during_it():
