@@ -27,7 +27,7 @@ from ..sim.paths import ROOM_HALF_SIZE_M
 from ..strategies import make_strategy
 from ..trajectory import Trajectory
 from .calibrations import calibrate_run
-from .evaluate import multi_user_metrics, session_metrics
+from .evaluate import multi_user_metrics, receive_links, session_metrics
 from .plan import Cell, CellKind
 from .rerun_recording import record_run
 from .rows import CalibrationRow, Row
@@ -115,8 +115,9 @@ def run_simulated(cell: Cell) -> CellResult:
     calibrations, cal_rows = calibrate_run(cfg, spec, sc, cell.seed, cell.run, run_id)
     rows: list[Row] = []
     users = [_user_run(user, cfg.mocap.clock_offset_s) for user in sc.users]
-    links = simulate_links(sc.stamps, len(sc.users), cfg.network, cfg.sharing.ping_hz,
-                           [cell.seed, cell.run, 7])[0] if len(sc.users) > 1 else {}
+    links = receive_links(simulate_links(sc.stamps, len(sc.users), cfg.network,
+                                         cfg.sharing.ping_hz, [cell.seed, cell.run, 7]),
+                          cfg.sharing) if len(sc.users) > 1 else {}
     for k, sspec in enumerate(cfg.strategies):
         per_user = []
         params = with_oracle(sspec.params, cfg)

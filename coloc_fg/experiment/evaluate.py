@@ -31,14 +31,14 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..clock_sync import estimate_clock
+from ..clock_sync import ClockMap, estimate_clock
 from ..config import ExperimentConfig, MetricsSpec
 from ..errors import ColocError
 from ..geometry import FloatArray
 from ..latency import delay_by_regression, estimate_latency
 from ..metrics import ate_paired, correction_steps, jitter, relative_vector_error, rms
 from ..session import SessionResult, State
-from ..sharing import BODIES, PacketLog, render, sender_velocity
+from ..sharing import BODIES, PacketLog, SharingSpec, render, sender_velocity
 from ..sim import Scenario
 from ..sim.network import Link
 from ..trajectory import Trajectory
@@ -80,17 +80,32 @@ def session_metrics(res: SessionResult, world_T_eye: Trajectory, spec: MetricsSp
     return out
 
 
-def _remote_log(link: Link, session: SessionResult, track_T_bodies: list[FloatArray],
-                stamps: FloatArray) -> PacketLog:
-    """The packets of ``link`` a receiver renders from: those sent while the sender was
-    aligned (active), carrying its displayed head and hands and their velocities."""
-    keep = session.active[link.frames]
-    frames = link.frames[keep]
+def receive_links(links: dict[tuple[int, int], Link], spec: SharingSpec
+                  ) -> dict[tuple[int, int], tuple[Link, ClockMap]]:
+    """Each link with the receiver's estimate of the sender's clock (the same for every
+    strategy: it depends on the pings and the packets' timing only)."""
+    return {key: (link, estimate_clock(link.pings, link.capture_s, link.arrival_s,
+                                       spec.clock_window_s)) for key, link in links.items()}
+
+
+def _sent(session: SessionResult, track_T_bodies: list[FloatArray], stamps: FloatArray
+          ) -> tuple[FloatArray, FloatArray, np.ndarray]:
+    """What a user sends at each frame: its displayed head and hands (N, 3, 4, 4), their
+    velocities (N, 3, 6), and whether it was aligned (active) then."""
     world_T_track = session.world_T_track.poses
     poses = np.stack([session.displayed.poses]
                      + [world_T_track @ t for t in track_T_bodies[1:]], axis=1)
     velocity = np.stack([sender_velocity(stamps, world_T_track, t) for t in track_T_bodies],
                         axis=1)
+    return poses, velocity, session.active
+
+
+def _remote_log(link: Link, sent: tuple[FloatArray, FloatArray, np.ndarray]) -> PacketLog:
+    """The packets of ``link`` a receiver renders from: those sent while the sender was
+    aligned."""
+    poses, velocity, active = sent
+    keep = active[link.frames]
+    frames = link.frames[keep]
     return PacketLog(link.arrival_s[keep], link.capture_s[keep], poses[frames],
                      velocity[frames], BODIES)
 
@@ -116,19 +131,20 @@ def _remote_metrics(seen: FloatArray, shown: FloatArray, me_true: FloatArray,
 
 
 def multi_user_metrics(sc: Scenario, sessions: list[SessionResult], cfg: ExperimentConfig,
-                       links: dict[tuple[int, int], Link]) -> dict[str, Metrics]:
+                       links: dict[tuple[int, int], tuple[Link, ClockMap]]
+                       ) -> dict[str, Metrics]:
     """Per receiving user, over the frames both users are aligned: the errors of the vectors
     from the user's eye to the other's head and hands, as seen (the other rendered from the
     shared packets by each method of ``sharing``), the rendered head's jitter and delay, and
     the fist-bump hand error. The configured method's figures carry the plain names, every
-    compared method's ``<name>@<method>``."""
+    compared method's ``<name>@<method>``. ``links``: from :func:`receive_links`."""
     stamps = sc.stamps
     spec = cfg.sharing
     methods = list(dict.fromkeys([spec.method, *spec.compare]))
     bump_idx = np.clip(np.searchsorted(stamps, sc.fistbump_stamps), 0, len(stamps) - 1)
     bodies = [[u.headset.track_T_eye.poses, u.headset.track_T_lhand.poses,
                u.headset.track_T_rhand.poses] for u in sc.users]
-    shown_rhand = [s.world_T_track.poses @ b[2] for s, b in zip(sessions, bodies, strict=True)]
+    sent = [_sent(s, b, stamps) for s, b in zip(sessions, bodies, strict=True)]
     out: dict[str, Metrics] = {}
     for i, me in enumerate(sc.users):
         me_true = me.truth.world_T_eye.positions
@@ -138,15 +154,14 @@ def multi_user_metrics(sc: Scenario, sessions: list[SessionResult], cfg: Experim
         for j, other in enumerate(sc.users):
             if i == j:
                 continue
-            link = links[(i, j)]
-            clock = estimate_clock(link.pings, link.capture_s, link.arrival_s,
-                                   spec.clock_window_s)
-            log = _remote_log(link, sessions[j], bodies[j], stamps)
+            link, clock = links[(i, j)]
+            log = _remote_log(link, sent[j])
+            frame_s = link.receiver.read(stamps)  # when the receiver renders, on its clock
             truth = [other.truth.world_T_eye.positions, other.truth.world_T_lhand.positions,
                      other.truth.world_T_rhand.positions]
             both = sessions[i].active & sessions[j].active
             for m in methods:
-                seen = render(log, clock, link.frame_s, m, spec)
+                seen = render(log, clock, frame_s, m, spec)
                 for acc, value in zip(found[m], _remote_metrics(
                         seen, sessions[j].displayed.poses, me_true, me_shown, truth, stamps,
                         both, cfg.metrics), strict=True):
@@ -155,7 +170,7 @@ def multi_user_metrics(sc: Scenario, sessions: list[SessionResult], cfg: Experim
                     k = bump_idx[both[bump_idx] & np.isfinite(seen[bump_idx, 2, 0, 3])]
                     bump_err.append(relative_vector_error(
                         me.truth.world_T_rhand.positions[k],
-                        other.truth.world_T_rhand.positions[k], shown_rhand[i][k, :3, 3],
+                        other.truth.world_T_rhand.positions[k], sent[i][0][k, 2, :3, 3],
                         seen[k, 2, :3, 3]))
         metrics: Metrics = {}
         for m in methods:

@@ -185,20 +185,21 @@ def simulate_pings(duration: tuple[float, float], ping_hz: float, link: LinkMode
 class Link:
     """What one receiver gets from one sender over a run: the frames the sender sent on
     (indices into the run's stamps) that arrived, their arrival on the receiver's clock and
-    capture on the sender's, the receiver's pings to the sender, and the receiver's clock at
-    each frame of the run (when it renders)."""
+    capture on the sender's, the receiver's pings to the sender; and, as simulated (the
+    truth, for the metrics and the receiver's own frame times), both users' clocks."""
 
     frames: np.ndarray
     arrival_s: FloatArray
     capture_s: FloatArray
     pings: PingLog
-    frame_s: FloatArray
+    receiver: DeviceClock
+    sender: DeviceClock
 
 
 def simulate_links(stamps: FloatArray, n_users: int, network: Network, ping_hz: float,
-                   seed: list[int]) -> tuple[dict[tuple[int, int], Link], list[DeviceClock]]:
-    """Every (receiver, sender) pair's link over a run at ``stamps`` (true times), and the
-    users' clocks; the draws depend on ``seed`` and the pair only."""
+                   seed: list[int]) -> dict[tuple[int, int], Link]:
+    """Every (receiver, sender) pair's link over a run at ``stamps`` (true times), each user
+    on its own clock; the draws depend on ``seed`` and the pair only."""
     link = network.link
     clocks = draw_clocks(n_users, network, np.random.default_rng([*seed, 0]))
     sent = send_slots(stamps, link.rate_hz)
@@ -213,5 +214,5 @@ def simulate_links(stamps: FloatArray, n_users: int, network: Network, ping_hz: 
             pings = simulate_pings((stamps[0], stamps[-1]), ping_hz, link, clocks[i],
                                    clocks[j], rng)
             out[(i, j)] = Link(sent[ok], clocks[i].read(arrival[ok]),
-                               clocks[j].read(stamps[sent[ok]]), pings, clocks[i].read(stamps))
-    return out, clocks
+                               clocks[j].read(stamps[sent[ok]]), pings, clocks[i], clocks[j])
+    return out

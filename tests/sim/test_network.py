@@ -82,12 +82,12 @@ def test_clocks_and_pings_on_an_ideal_link_give_the_exact_offset():
 
 def test_links_depend_only_on_the_seed_and_the_pair():
     stamps = np.arange(3000) / 100.0
-    one, clocks = simulate_links(stamps, 3, Network(), 1.0, [4, 0, 7])
-    two, _ = simulate_links(stamps, 3, Network(), 1.0, [4, 0, 7])
+    one = simulate_links(stamps, 3, Network(), 1.0, [4, 0, 7])
+    two = simulate_links(stamps, 3, Network(), 1.0, [4, 0, 7])
     assert set(one) == {(i, j) for i in range(3) for j in range(3) if i != j}
     for key in one:
         np.testing.assert_array_equal(one[key].arrival_s, two[key].arrival_s)
     link = one[(0, 1)]
     assert set(link.frames) <= set(send_slots(stamps, 50.0))
-    np.testing.assert_allclose(link.capture_s, clocks[1].read(stamps[link.frames]))
-    np.testing.assert_allclose(link.frame_s, clocks[0].read(stamps))
+    assert link.receiver == one[(0, 2)].receiver == one[(1, 0)].sender != link.sender
+    np.testing.assert_allclose(link.capture_s, link.sender.read(stamps[link.frames]))
