@@ -61,7 +61,8 @@ class DriftModel:
         p = self.position_variance(dt, ds)
         return np.array([p, p, p * self.vertical_factor**2, self.yaw_variance(dt, ds)])
 
-    def lever(self, cam_xyz: FloatArray) -> FloatArray:
+    @staticmethod
+    def lever(cam_xyz: FloatArray) -> FloatArray:
         """How the alignment's translation (in the track frame) moves per radian of yaw drift:
         the map turns about the eye, so a yaw change d moves the translation by
         d * (c_y, -c_x, 0), c = the eye in the track frame."""
@@ -71,24 +72,37 @@ class DriftModel:
                           ) -> FloatArray:
         """Covariance (4, 4) of (x, y, z, yaw) of ``world_T_track`` (translation in the world)
         over ``dt`` and ``ds``, with the yaw-translation coupling of :meth:`lever`."""
-        var = self.variances(dt, ds)
-        c, s = math.cos(yaw), math.sin(yaw)
-        u = self.lever(cam_xyz)
-        j = np.array([c * u[0] - s * u[1], s * u[0] + c * u[1], 0.0])
-        q = np.diag(var)
-        q[:3, :3] += var[3] * np.outer(j, j)
-        q[:3, 3] = q[3, :3] = var[3] * j
-        return q
+        return about_the_eye(self.variances(dt, ds), yaw, cam_xyz)
 
     def covariance_tangent(self, dt: float, ds: float, cam_xyz: FloatArray,
                            level_sigma_rad: float) -> FloatArray:
         """The same as a Pose3 tangent covariance (6, 6), order (rx, ry, rz, tx, ty, tz), in
         the alignment's own (track) frame; roll and pitch held by ``level_sigma_rad``."""
-        var = self.variances(dt, ds)
-        u = self.lever(cam_xyz)
-        q = np.zeros((6, 6))
-        q[0, 0] = q[1, 1] = level_sigma_rad**2
-        q[2, 2] = var[3]
-        q[3:, 3:] = np.diag(var[:3]) + var[3] * np.outer(u, u)
-        q[2, 3:] = q[3:, 2] = var[3] * u
-        return q + 1e-14 * np.eye(6)
+        return about_the_eye_tangent(self.variances(dt, ds), cam_xyz, level_sigma_rad)
+
+
+def about_the_eye(var: FloatArray, yaw: float, cam_xyz: FloatArray) -> FloatArray:
+    """Covariance (4, 4) of (x, y, z, yaw) of a level ``world_T_track`` (translation in the
+    world) whose translation varies by ``var[:3]`` at the eye and whose yaw varies by
+    ``var[3]`` about the eye (``cam_xyz``, in the track frame; see :meth:`DriftModel.lever`):
+    the drift's, and a measurement's (its yaw error turns it about the eye it was made at)."""
+    c, s = math.cos(yaw), math.sin(yaw)
+    u = DriftModel.lever(cam_xyz)
+    j = np.array([c * u[0] - s * u[1], s * u[0] + c * u[1], 0.0])
+    q = np.diag(var)
+    q[:3, :3] += var[3] * np.outer(j, j)
+    q[:3, 3] = q[3, :3] = var[3] * j
+    return q
+
+
+def about_the_eye_tangent(var: FloatArray, cam_xyz: FloatArray, level_sigma_rad: float
+                          ) -> FloatArray:
+    """:func:`about_the_eye` as a Pose3 tangent covariance (6, 6), order (rx, ry, rz, tx, ty,
+    tz), in the alignment's own (track) frame; roll and pitch held by ``level_sigma_rad``."""
+    u = DriftModel.lever(cam_xyz)
+    q = np.zeros((6, 6))
+    q[0, 0] = q[1, 1] = level_sigma_rad**2
+    q[2, 2] = var[3]
+    q[3:, 3:] = np.diag(var[:3]) + var[3] * np.outer(u, u)
+    q[2, 3:] = q[3:, 2] = var[3] * u
+    return q + 1e-14 * np.eye(6)

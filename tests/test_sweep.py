@@ -162,6 +162,37 @@ def test_the_example_sweeps_load(path):
     assert all(p.config.seeds == list(range(10)) for p in sweep.points)
 
 
+def test_the_mismatch_study_moves_one_thing_at_a_time():
+    """configs/mismatch.yaml: the centre (the paper's protocol) and ten points, each moving
+    one axis of the study (the drift's four random walks together, the mocap's noise in
+    position and rotation together, the latency, the relocalisation rate)."""
+    sweep = load_sweep(ROOT / "configs" / "mismatch.yaml")
+    assert len(sweep.points) == 11
+    axes = {"drift": ("headset.pos_rw_per_sqrt_s", "headset.pos_rw_per_sqrt_m",
+                      "headset.yaw_rw_per_sqrt_s_deg", "headset.yaw_rw_per_sqrt_m_deg"),
+            "noise": ("mocap.noise_pos_m", "mocap.noise_rot_deg"),
+            "latency": ("mocap.latency_ms",), "reloc": ("headset.reloc_per_min",)}
+    centre = {"headset.pos_rw_per_sqrt_s": 0.001, "headset.pos_rw_per_sqrt_m": 0.004,
+              "headset.yaw_rw_per_sqrt_s_deg": 0.01, "headset.yaw_rw_per_sqrt_m_deg": 0.05,
+              "mocap.noise_pos_m": 0.0005, "mocap.noise_rot_deg": 0.1,
+              "mocap.latency_ms": 70, "headset.reloc_per_min": 0.05}
+    moved = []
+    for point in sweep.points:
+        assert point.config.seeds == list(range(10))
+        assert point.config.calibration.method.value == "graph"
+        assert {s.column for s in point.config.strategies} >= {
+            "threshold", "smoothed", "smoothed_fixed", "smoothed_oracle"}
+        off = {name for name, keys in axes.items()
+               if any(point.values[k] != centre[k] for k in keys)}
+        assert len(off) <= 1, point.values
+        moved.extend(off)
+        for name in off:  # an axis moves its keys together, by one factor
+            ratios = {point.values[k] / centre[k] for k in axes[name]}
+            assert len(ratios) == 1 or name in ("latency", "reloc"), point.values
+    assert sorted(moved) == sorted(["drift"] * 3 + ["noise"] * 2 + ["latency"] * 2
+                                   + ["reloc"] * 3)
+
+
 def test_an_existing_cluster_gives_the_same_results(tmp_path):
     """--scheduler: the same code path on a cluster that was running already."""
     import logging

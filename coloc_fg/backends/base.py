@@ -8,6 +8,7 @@ from typing import Any, ClassVar
 
 from ..drift import DriftModel
 from ..geometry import FloatArray
+from .adaptive import NoiseEstimate
 
 
 @dataclass(frozen=True)
@@ -21,6 +22,9 @@ class BackendStatus:
     clock_offset_s: float | None = None
     calibrations: int = 0  #: online re-calibrations done (``self_calibrate``)
     calibration_failures: tuple[str, ...] = field(default=())  #: why one could not be done
+    #: the noise it weighs measurements by now (:class:`~.adaptive.NoiseEstimate`: drift
+    #: model, measurement sigmas, drift relative to the assumed), if it has one
+    noise: NoiseEstimate | None = None
 
 
 class Backend(ABC):

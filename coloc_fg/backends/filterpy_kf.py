@@ -3,11 +3,13 @@
 The classic baseline: a random-walk state whose process noise is the drift model over the time
 and distance since the previous measurement (with the yaw-translation coupling of a map that
 turns about the user's eye, :meth:`coloc_fg.drift.DriftModel.covariance_xyzyaw`); each
-measurement observes the state directly (the yaw innovation wrapped to [-pi, pi)), so the
-filter is linear: filterpy's ``KalmanFilter``. (Until version 0.1 it was called
-``filterpy_ekf``.) A measurement more than ``gate_sigma`` standard
-deviations off in any component is rejected (a marker swap); ``jump_after`` rejections in a row
-mean the headset relocalised: the filter restarts from the measurement.
+measurement observes the state directly (the yaw innovation wrapped to [-pi, pi)), its yaw
+error turning it about the eye it was made at (as the drift does), so the filter is linear:
+filterpy's ``KalmanFilter``. Drift and measurement noise are re-estimated from the measurements
+as they come (``adaptive``, :mod:`.adaptive`). (Until version 0.1 it was called
+``filterpy_ekf``.) A measurement more than ``gate_sigma`` standard deviations off in any
+component is rejected (a marker swap); ``jump_after`` rejections in a row mean the headset
+relocalised: the filter restarts from the measurement.
 """
 
 from __future__ import annotations
@@ -28,15 +30,12 @@ class FilterpyKf(LevelFilter):
         self.kf = KalmanFilter(dim_x=4, dim_z=4)
         self.kf.F = np.eye(4)
         self.kf.H = np.eye(4)
-        p = self.params
-        self.R = np.diag([p.meas_pos_m**2] * 3 + [np.radians(p.meas_yaw_deg) ** 2])
-        self.kf.R = self.R.copy()
         self.t: float | None = None
         self.suspects = 0
 
     def _restart(self, m: Measurement) -> None:
         self.kf.x = np.r_[m.xyz, m.yaw].reshape(4, 1)
-        self.kf.P = self.R.copy()
+        self.kf.P = self.measurement_covariance(m)
         self.t = m.t
         self.suspects = 0
 
@@ -52,7 +51,8 @@ class FilterpyKf(LevelFilter):
                                                  m.cam_xyz) + 1e-14 * np.eye(4)
         self.kf.predict()
         z = np.r_[m.xyz, self.kf.x[3, 0] + geo.wrap_angle(m.yaw - self.kf.x[3, 0])]
-        s = self.kf.P + self.R
+        self.kf.R = self.measurement_covariance(m)
+        s = self.kf.P + self.kf.R
         y = z - self.kf.x[:, 0]
         if np.any(np.abs(y) > self.params.gate_sigma * np.sqrt(np.diag(s))):
             self.suspects += 1

@@ -11,7 +11,9 @@ directly (:class:`LevelMeasurements`):
 Both the headset's tracking frame and the room are gravity-aligned, so the alignment is level:
 x, y, z and yaw. :class:`LevelFilter` is a :class:`~coloc_fg.backends.base.Backend` that feeds
 such measurements to :meth:`LevelFilter.update` (what a subclass implements: fuse them with
-the drift model, reject outliers, detect relocalisations), optionally with self-calibration
+the drift model, reject outliers, detect relocalisations), with the noise it weighs them by
+(``noise``: drift model and measurement sigmas) estimated online from the measurements by
+default (``adaptive``, :mod:`.adaptive`), and optionally with self-calibration
 (:class:`~coloc_fg.backends.self_calibration.SelfCalibration`).
 """
 
@@ -24,8 +26,9 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import geometry as geo
-from ..drift import DriftModel
+from ..drift import DriftModel, about_the_eye
 from ..geometry import FloatArray
+from .adaptive import NoiseEstimate, NoiseEstimator
 from .base import Backend, BackendStatus
 from .self_calibration import SelfCalibration
 
@@ -125,8 +128,11 @@ class LevelFilter(Backend):
 
     @dataclass(frozen=True)
     class Params:
-        meas_pos_m: float = 0.002  #: sigma of one measurement's position [m]
-        meas_yaw_deg: float = 0.3  #: sigma of one measurement's yaw [deg]
+        #: sigma of one measurement's eye position [m] and yaw [deg] (its yaw error turns
+        #: the alignment about the eye): an optical mocap body's ~0.5 mm / 0.1 degrees with
+        #: a headset's pose jitter on top, with a margin (the start, if ``adaptive``)
+        meas_pos_m: float = 0.001
+        meas_yaw_deg: float = 0.15
         gate_sigma: float = 5.0  #: a measurement further than this many sigmas is suspect
         jump_after: int = 15  #: this many suspect measurements in a row: a relocalisation
         #: estimate body_T_eye and the clock offset online too (:mod:`.self_calibration`)
@@ -136,10 +142,16 @@ class LevelFilter(Backend):
         #: the SLAM drift this backend assumes (its own defaults, not the simulator's:
         #: :class:`~coloc_fg.drift.DriftModel`); ``backend_params: {drift: {...}}``
         drift: DriftModel = field(default_factory=DriftModel)
+        #: re-estimate the drift's and the measurements' noise from the measurements
+        #: (:mod:`.adaptive`; starting from ``drift``, ``meas_pos_m``, ``meas_yaw_deg``);
+        #: false: keep those fixed
+        adaptive: bool = True
+        adapt_window_s: float = 120.0  #: ... from at most this much recent history [s]
+        adapt_every_s: float = 5.0  #: ... this often [s]
 
         def __post_init__(self) -> None:
             for name in ("meas_pos_m", "meas_yaw_deg", "gate_sigma", "calibrate_window_s",
-                         "calibrate_every_s"):
+                         "calibrate_every_s", "adapt_window_s", "adapt_every_s"):
                 if not getattr(self, name) > 0:
                     raise ValueError(f"{name} must be > 0, got {getattr(self, name)}")
             # a reference that uncertain is none (and gtsam's system becomes singular)
@@ -155,6 +167,10 @@ class LevelFilter(Backend):
         super().__init__(params, drift)
         p = self.params
         self.measurements = LevelMeasurements()
+        #: the noise the measurements are weighed by now (changed by ``adaptive``)
+        self.noise = NoiseEstimate(self.drift, p.meas_pos_m, p.meas_yaw_deg)
+        self.adaptive = (NoiseEstimator(self.noise, p.adapt_window_s, p.adapt_every_s)
+                         if p.adaptive else None)
         self.self_calibration = (SelfCalibration(p.calibrate_window_s, p.calibrate_every_s,
                                                  self.drift) if p.self_calibrate else None)
         self.jumps: list[float] = []  #: headset times at which a relocalisation was detected
@@ -175,21 +191,40 @@ class LevelFilter(Backend):
             if new is not None:
                 self.measurements.calibrate(*new)
                 self.restart()  # the new body_T_eye moves every measurement
+                if self.adaptive is not None:
+                    self.adaptive.restart()
         m = self.measurements.measure(capture_t, world_T_body)
-        if m is not None:
-            self.update(m)
-            self.last_t = m.t
+        if m is None:
+            return
+        if self.adaptive is not None:
+            noise = self.adaptive.add(m.t, m.xyz, m.yaw, m.distance_m, m.cam_xyz)
+            if noise is not None:
+                self.noise = noise
+                self.drift = noise.drift
+        jumps = len(self.jumps)
+        self.update(m)
+        self.last_t = m.t
+        if self.adaptive is not None and len(self.jumps) > jumps:
+            self.adaptive.restart()  # differences across a relocalisation are no drift
 
     def status(self) -> BackendStatus:
         sc = self.self_calibration
         return BackendStatus(
             self.last_t, tuple(self.jumps), self.rejected, self.measurements.body_T_eye,
             self.measurements.clock_offset_s, sc.calibrations if sc else 0,
-            tuple(sc.failures) if sc else ())
+            tuple(sc.failures) if sc else (), self.noise)
 
     @abstractmethod
     def update(self, m: Measurement) -> None:
         """Fuse one measurement (reject it, or start a new segment at a relocalisation)."""
+
+    def measurement_covariance(self, m: Measurement) -> FloatArray:
+        """Covariance (4, 4) of a measurement's (x, y, z, yaw): ``noise``'s sigmas, the
+        position's at the eye, its yaw's turning the alignment about the eye
+        (:func:`~coloc_fg.drift.about_the_eye`)."""
+        n = self.noise
+        return about_the_eye(np.array([n.meas_pos_m**2] * 3 + [np.radians(n.meas_yaw_deg) ** 2]),
+                             m.yaw, m.cam_xyz)
 
     @abstractmethod
     def restart(self) -> None:

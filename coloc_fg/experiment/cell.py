@@ -6,6 +6,7 @@ the cell itself, so it runs in this process or in any worker."""
 from __future__ import annotations
 
 import dataclasses
+import math
 import warnings
 from dataclasses import dataclass
 
@@ -142,12 +143,24 @@ def run_simulated(cell: Cell) -> CellResult:
 
 
 def with_oracle(params: dict, cfg: ExperimentConfig) -> dict:
-    """A strategy's params, with the simulator's true drift handed to its backend if they ask
-    for the oracle (``oracle: true``; see :class:`~coloc_fg.strategies.smoothed.Smoothed`)."""
+    """A strategy's params, with the simulator's truth handed to its backend if they ask for
+    the oracle (``oracle: true``; see :class:`~coloc_fg.strategies.smoothed.Smoothed`): the
+    headset's true drift and the true noise of a measurement (the mocap's and the headset's
+    white noise; the mocap's rotation noise moves the eye by the body-to-eye lever), fixed
+    (not ``adaptive``)."""
     if not params.get("oracle"):
         return params
-    return {**params, "backend_params": {**params["backend_params"],
-                                         "drift": to_plain(cfg.headset.drift)}}
+    backend = params["backend_params"]
+    mocap, headset = cfg.mocap, cfg.headset
+    lever_m = float(np.linalg.norm(mocap.offset_pos_m))
+    truth = {
+        "drift": to_plain(headset.drift), "adaptive": False,
+        # (a noise-free simulation still gets a sigma a backend can take)
+        "meas_pos_m": max(math.sqrt(mocap.noise_pos_m**2 + headset.noise_pos_m**2
+                                    + (math.radians(mocap.noise_rot_deg) * lever_m) ** 2), 1e-5),
+        "meas_yaw_deg": max(math.hypot(mocap.noise_rot_deg, headset.noise_rot_deg), 1e-4)}
+    handed = {**backend, **{k: v for k, v in truth.items() if k in backend}}
+    return {**params, "backend_params": handed}
 
 
 def _user_run(user: SimUser, clock_offset_s: float) -> UserRun:

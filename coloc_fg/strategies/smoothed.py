@@ -10,7 +10,12 @@ budget scales with how the user moves or turns, as redirected walking does: up t
 ``translation_gain`` of the head's own speed and ``rotation_gain`` of its own turn rate
 (thresholds below detection: Steinicke et al. 2010, translation gains -14 %/+26 %, rotation
 gains -20 %/+49 %), plus the small ``*_rate`` floor when still (a reported motion faster than
-a head moves is a relocalisation, and earns no budget). A correction larger than
+a head moves is a relocalisation, and earns no budget). With ``follow_drift``, the budget
+(floors and gains) grows with the drift the backend sees (its ``noise``, adaptive by default),
+by the drift's sigma over a second and a metre walked against a Quest 2's
+(:class:`~coloc_fg.drift.DriftModel`'s defaults, which the rates above are set for), up to the
+gains' detection thresholds (``max_translation_gain``, ``max_rotation_gain``: the smaller
+of Steinicke's bounds, 14 % and 20 %), never below the rates above. A correction larger than
 ``snap_m`` (a relocalisation far beyond any gain) is applied at once, as a blink would hide it
 (Langbehn et al. 2018: 4-9 cm, 2-5 degrees).
 """
@@ -27,6 +32,7 @@ import numpy as np
 from .. import geometry as geo
 from ..backends import make_backend
 from ..backends import registry as backends
+from ..drift import DriftModel
 from ..errors import ColocError, ConfigError
 from ..params import build_dataclass, to_plain
 from .base import Frame, OriginUpdate, SessionContext, Strategy
@@ -44,6 +50,12 @@ class Smoothed(Strategy):
         while_moving: bool = True
         translation_gain: float = 0.1  #: extra correction, fraction of the head's speed
         rotation_gain: float = 0.1  #: extra correction, fraction of the head's turn rate
+        #: scale the budget with the drift the backend estimates (see the module docstring),
+        #: by at most ``max_translation_gain / translation_gain`` (the gain's detection
+        #: threshold) and ``max_rotation_gain / rotation_gain``
+        follow_drift: bool = True
+        max_translation_gain: float = 0.14
+        max_rotation_gain: float = 0.2
         snap_m: float = 0.5  #: apply a correction larger than this at once (always level)
         #: reported head motion faster than this is a tracking jump, not motion that could
         #: hide a correction (a relocalisation moves the reported pose by centimetres at once)
@@ -56,7 +68,8 @@ class Smoothed(Strategy):
 
         def __post_init__(self) -> None:
             for key in ("max_translation_mps", "max_rotation_dps", "translation_gain",
-                        "rotation_gain", "snap_m", "max_head_speed_mps", "max_head_turn_dps"):
+                        "rotation_gain", "snap_m", "max_head_speed_mps", "max_head_turn_dps",
+                        "max_translation_gain", "max_rotation_gain"):
                 if getattr(self, key) < 0:
                     raise ValueError(f"{key} must be >= 0, got {getattr(self, key)}")
 
@@ -84,6 +97,8 @@ class Smoothed(Strategy):
         self.prev_cam: np.ndarray | None = None
         self.prev_t: float | None = None
         self.last_origin: np.ndarray | None = None
+        self.budget = (1.0, 1.0)  #: the budget's factors (translation, rotation) now
+        self.budget_checked: float | None = None
 
     def _feed(self, frame: Frame) -> None:
         self.backend.add_frame(frame.t, frame.track_T_eye)
@@ -128,9 +143,11 @@ class Smoothed(Strategy):
         if dist > p.snap_m:
             self.last_origin = target
             return OriginUpdate(target, corrected=True, reason=f"snap {dist:.3f} m")
-        v_max = p.max_translation_mps + (p.translation_gain * speed if p.while_moving else 0.0)
-        w_max = math.radians(p.max_rotation_dps
-                             + (p.rotation_gain * turn if p.while_moving else 0.0))
+        f_t, f_r = self._budget(frame.t)
+        v_max = f_t * (p.max_translation_mps
+                       + (p.translation_gain * speed if p.while_moving else 0.0))
+        w_max = f_r * math.radians(p.max_rotation_dps
+                                   + (p.rotation_gain * turn if p.while_moving else 0.0))
         d_yaw = geo.wrap_angle(yaw_t - yaw_o)
         new_yaw = yaw_o + max(-w_max * dt, min(w_max * dt, d_yaw))
         step = d_pos if dist <= v_max * dt else d_pos * (v_max * dt / dist)
@@ -139,3 +156,23 @@ class Smoothed(Strategy):
         self.last_origin = geo.pose_from_xyz_yaw(new_t, new_yaw)
         return OriginUpdate(self.last_origin)
 
+    def _budget(self, t: float) -> tuple[float, float]:
+        """The budget's factors (translation, rotation), from the backend's drift (checked
+        once a second)."""
+        p = self.params
+        if not p.follow_drift or (self.budget_checked is not None
+                                  and t < self.budget_checked + 1.0):
+            return self.budget
+        self.budget_checked = t
+        noise = self.backend.status().noise
+        if noise is None:
+            return self.budget
+        quest2, now = DriftModel(), noise.drift
+        pos = math.sqrt(now.position_variance(1.0, 1.0)
+                        / max(quest2.position_variance(1.0, 1.0), 1e-18))
+        yaw = math.sqrt(now.yaw_variance(1.0, 1.0) / max(quest2.yaw_variance(1.0, 1.0), 1e-18))
+        cap_t = max(1.0, p.max_translation_gain / p.translation_gain) \
+            if p.translation_gain > 0 else 1.0
+        cap_r = max(1.0, p.max_rotation_gain / p.rotation_gain) if p.rotation_gain > 0 else 1.0
+        self.budget = (min(max(pos, 1.0), cap_t), min(max(yaw, 1.0), cap_r))
+        return self.budget

@@ -4,6 +4,7 @@ oracle, which is named so and never a default."""
 import ast
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from coloc_fg.backends import make_backend
@@ -68,14 +69,23 @@ def test_a_strategy_sets_its_backends_drift():
         load_config(None, ["strategies.3.params.backend_params.drift.yaw_rw_per_sqrt_m_deg=x"])
 
 
-def test_the_oracle_hands_over_the_simulators_drift_and_nothing_else():
-    cfg = load_config(None, [*FOUR_X, "strategies.3.params.oracle=true"])
+def test_the_oracle_hands_over_the_simulators_drift_and_noise_and_nothing_else():
+    cfg = load_config(None, [*FOUR_X, "strategies.3.params.oracle=true",
+                             "mocap.noise_pos_m=0.002", "mocap.noise_rot_deg=0.4"])
     oracle, plain = cfg.strategies[3].params, cfg.strategies[4].params
     assert with_oracle(plain, cfg) is plain
-    handed = with_oracle(oracle, cfg)
-    assert DriftModel(**handed["backend_params"]["drift"]) == cfg.headset.drift
-    assert {k: v for k, v in handed["backend_params"].items() if k != "drift"} == \
-        {k: v for k, v in oracle["backend_params"].items() if k != "drift"}
+    handed = with_oracle(oracle, cfg)["backend_params"]
+    assert DriftModel(**handed["drift"]) == cfg.headset.drift
+    assert handed["adaptive"] is False and oracle["backend_params"]["adaptive"] is True
+    # a measurement's eye: the mocap's and the headset's noise, and the mocap's rotation noise
+    # on the 10.8 cm lever from body to eye
+    lever = np.linalg.norm(cfg.mocap.offset_pos_m)
+    assert handed["meas_pos_m"] == pytest.approx(np.sqrt(
+        0.002**2 + cfg.headset.noise_pos_m**2 + (np.radians(0.4) * lever) ** 2))
+    assert handed["meas_yaw_deg"] == pytest.approx(np.hypot(0.4, cfg.headset.noise_rot_deg))
+    truth = {"drift", "adaptive", "meas_pos_m", "meas_yaw_deg"}
+    assert {k: v for k, v in handed.items() if k not in truth} == \
+        {k: v for k, v in oracle["backend_params"].items() if k not in truth}
     assert cfg.strategies[3].params["oracle"] and not plain["oracle"]  # never a default
     with pytest.raises(ConfigError, match=r"strategies\[3\].params.oracle: recordings have no "
                                           "true drift"):

@@ -1,8 +1,13 @@
 """The smoothed strategy: far better co-location than threshold, and no visible jump."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 
+from coloc_fg.backends import BackendStatus
+from coloc_fg.backends.adaptive import NoiseEstimate
+from coloc_fg.drift import DriftModel
 from coloc_fg.errors import ConfigError
 from coloc_fg.metrics import correction_steps
 from coloc_fg.session import run_session
@@ -36,14 +41,46 @@ def test_smoothed_beats_threshold_threefold_without_jumps(user, backend):
     assert steps.jumps == 0 and not res.corrections()
 
 
-def test_corrections_stay_within_the_budget(user):
-    params = {"max_translation_mps": 0.005, "translation_gain": 0.1, "rotation_gain": 0.1}
+@pytest.mark.parametrize("follow_drift", [False, True])
+def test_corrections_stay_within_the_budget(user, follow_drift):
+    """The budget as set; following the drift, at most the gain's detection threshold
+    (0.14 / 0.1 times it)."""
+    params = {"max_translation_mps": 0.005, "translation_gain": 0.1, "rotation_gain": 0.1,
+              "follow_drift": follow_drift}
     res, _, steps = _run(user, "smoothed", params)
     act = res.active
     cam = res.track_T_eye.poses[act]
     speed = np.linalg.norm(np.diff(cam[:, :3, 3], axis=0), axis=1) * 100.0  # m/s at 100 Hz
-    budget = (0.005 + 0.1 * speed) / 100.0  # per frame
+    budget = (0.005 + 0.1 * speed) / 100.0 * (1.4 if follow_drift else 1.0)  # per frame
     assert np.all(steps.translation_m <= budget + 1e-9)
+
+
+class _Seen:
+    """A backend stand-in that has seen a drift ``scale`` times a Quest 2's."""
+
+    def __init__(self, scale):
+        d = DriftModel()
+        self.noise = NoiseEstimate(dataclasses.replace(
+            d, pos_rw_per_sqrt_s=scale * d.pos_rw_per_sqrt_s,
+            pos_rw_per_sqrt_m=scale * d.pos_rw_per_sqrt_m,
+            yaw_rw_per_sqrt_s_deg=scale * d.yaw_rw_per_sqrt_s_deg,
+            yaw_rw_per_sqrt_m_deg=scale * d.yaw_rw_per_sqrt_m_deg), 0.001, 0.15)
+        self.asked = 0
+
+    def status(self):
+        self.asked += 1
+        return BackendStatus(noise=self.noise)
+
+
+@pytest.mark.parametrize(("scale", "follow", "factors"), [
+    (1.0, True, (1.0, 1.0)), (0.25, True, (1.0, 1.0)), (1.2, True, (1.2, 1.2)),
+    (4.0, True, (1.4, 2.0)), (4.0, False, (1.0, 1.0))])
+def test_the_budget_follows_the_drift_up_to_the_detection_thresholds(scale, follow, factors):
+    strategy = make_strategy("smoothed", {"follow_drift": follow})
+    strategy.backend, strategy.budget, strategy.budget_checked = _Seen(scale), (1.0, 1.0), None
+    assert strategy._budget(10.0) == pytest.approx(factors)
+    strategy._budget(10.5)  # asked once a second
+    assert strategy.backend.asked == (1 if follow else 0)
 
 
 def test_without_motion_gating_the_budget_is_the_floor(user):
