@@ -62,8 +62,10 @@ class Smoothed(Strategy):
         max_head_speed_mps: float = 3.0
         max_head_turn_dps: float = 600.0
         #: an ORACLE, never a default: on simulated runs the backend is handed the drift the
-        #: simulator draws (``backend_params.drift`` := ``headset``'s random walks), so that
-        #: the cost of not knowing it can be measured; refused with recordings
+        #: simulator draws and a measurement's true noise, fixed (``backend_params``'s
+        #: ``drift``, ``meas_pos_m``, ``meas_yaw_deg``; ``adaptive: false``; see
+        #: ``experiment.cell.with_oracle``), so that the cost of not knowing them can be
+        #: measured; refused with recordings
         oracle: bool = False
 
         def __post_init__(self) -> None:

@@ -1,7 +1,8 @@
 # What not knowing the SLAM drift costs: the headset's four random walks at 0.25x, 1x and
 # 4x the defaults (at 16x the paper's calibration refuses its recordings), the estimators at
-# theirs, beside the same backends handed the true drift (the oracle of smoothed: what
-# knowing the drift could give, never a default).
+# theirs (adaptive), beside the same backends handed the true drift and noise (the oracle of
+# smoothed: what knowing them could give, never a default). configs/mismatch.yaml is the
+# whole study (also mocap noise, latency, relocalisations; every scenario).
 #   coloc-fg sweep configs/sweeps/oracle.yaml --out results/oracle
 #   coloc-fg compare results/oracle --baseline smoothed
 base: ../paper.yaml
