@@ -2,7 +2,8 @@
 
 One home for the drift's variance *model*: the simulator draws its drift from one
 (:mod:`coloc_fg.sim.headset`, ``HeadsetModel.drift``), and the estimators weigh their
-measurements against their own (``drift`` in the backends' params and in
+measurements against their own (``drift`` in the backends' params, where the online backends
+start from it and re-estimate it, :mod:`coloc_fg.backends.adaptive`, and in
 :class:`~coloc_fg.calibration.graph.BatchParams`), whose defaults are this class's: what a
 Meta Quest 2 typically does in a room-scale walking study (centimetre-level drift over a few
 minutes, yaw well under a degree: Holzwarth et al. 2021, "Comparing the accuracy and precision
