@@ -22,7 +22,7 @@ import yaml
 from .calibration import CalibrationMethod
 from .errors import ConfigError
 from .params import build_dataclass, to_plain
-from .recordings import RecordingSpec
+from .recordings import FileSpec, RecordingSpec
 from .sharing import SharingSpec
 from .sim.headset import HeadsetModel
 from .sim.mocap import MocapModel
@@ -32,7 +32,7 @@ from .strategies import registry as strategy_registry
 
 # --- the experiment schema ----------------------------------------------------------------
 
-Motion = Literal["line", "patrol", "circle", "multi_user"]
+Motion = Literal["line", "patrol", "circle", "multi_user", "recorded"]
 
 
 @dataclass(frozen=True)
@@ -46,8 +46,14 @@ class ScenarioSpec:
     users: int = 2  #: multi_user: number of users
     cycles: int = 4  #: multi_user: fist-bump cycles per run
     duration_s: float | None = None  #: cut (or extend) the run to this length
+    #: ``recorded``: the file of a person's real head motion (any reader format; its path
+    #: relative to the config file), played once, with simulated SLAM and reference on top
+    head_motion: FileSpec | None = None
 
     def __post_init__(self) -> None:
+        if (self.motion == "recorded") != (self.head_motion is not None):
+            raise ValueError("head_motion: a recorded scenario (motion: recorded) needs one, "
+                             "and only it takes one")
         if self.motion is None:
             if self.name not in typing.get_args(Motion):
                 raise ValueError(f"scenario {self.name!r} needs a motion (one of "
@@ -85,6 +91,10 @@ class CalibrationSpec:
     #: multi-user runs: ``graph`` calibrates all users' recordings in one graph with one
     #: clock offset (their headsets on one clock, as the simulator's are)
     shared_clock_offset: bool = False
+    #: the graph's noise: ``data`` (fitted to the calibration recording), ``model`` (its
+    #: built-in constants), ``auto``: ``data`` for recordings and for simulations whose
+    #: noise and drift are not the constants, ``model`` where the constants are the truth
+    noise: Literal["auto", "data", "model"] = "auto"
 
     def __post_init__(self) -> None:
         if not 10.0 <= self.duration_s <= 4 * 3600.0:
@@ -293,20 +303,34 @@ def load_config(path: str | Path | None, overrides: Sequence[str] = ()) -> Exper
 
 
 def _resolve_paths(config: ExperimentConfig, base: Path) -> ExperimentConfig:
-    """Recording paths made absolute (relative ones are relative to the config file)."""
-    if not config.recordings:
-        return config
-    resolved = []
-    for i, rec in enumerate(config.recordings):
-        changes = {}
-        for key, spec in rec.files().items():
-            p = Path(spec.path)
-            p = p if p.is_absolute() else (base / p).resolve()
-            if not p.exists():
-                raise ConfigError(f"recordings[{i}].{key}.path: no such file: {p}")
-            changes[key] = dataclasses.replace(spec, path=str(p))
-        resolved.append(dataclasses.replace(rec, **changes))
-    return dataclasses.replace(config, recordings=resolved)
+    """Recording and recorded-motion paths made absolute (relative ones are relative to the
+    config file). A missing recording is an error; a scenario whose recorded head motion is
+    missing is skipped with a warning that names it (a config of simulations still runs on a
+    machine without the real data)."""
+    def resolved(spec, where: str):
+        p = Path(spec.path)
+        p = p if p.is_absolute() else (base / p).resolve()
+        if not p.exists():
+            raise ConfigError(f"{where}.path: no such file: {p}")
+        return dataclasses.replace(spec, path=str(p))
+
+    recordings = [dataclasses.replace(rec, **{
+        key: resolved(spec, f"recordings[{i}].{key}") for key, spec in rec.files().items()})
+        for i, rec in enumerate(config.recordings)]
+    scenarios = []
+    for i, sc in enumerate(config.scenarios):
+        if sc.head_motion is None:
+            scenarios.append(sc)
+            continue
+        try:
+            scenarios.append(dataclasses.replace(sc, head_motion=resolved(
+                sc.head_motion, f"scenarios[{i}].head_motion")))
+        except ConfigError as exc:  # real data that is not here: skipped, and said so
+            warnings.warn(f"{exc}; scenario {sc.name!r} skipped", UserWarning, stacklevel=2)
+    if config.scenarios and not scenarios and not recordings:
+        raise ConfigError("scenarios: none is left to run (their recorded head motions are "
+                          "missing)")
+    return dataclasses.replace(config, recordings=recordings, scenarios=scenarios)
 
 
 def dump_config(config: ExperimentConfig) -> str:

@@ -378,3 +378,16 @@ def yup_to_internal(poses: ArrayLike, scale: float = 1.0) -> FloatArray:
     """Poses in a right-handed Y-up frame (QTM's or OptiTrack's Y-up setup: x right, y up,
     z towards the viewer) to internal Z-up ones: a cyclic permutation of the axes."""
     return _change_basis(np.asarray(poses, dtype=float), QTM_YUP_TO_INTERNAL, scale)
+
+
+#: right-handed frames by their up axis: the proper rotation that turns that axis onto +Y
+UP_AXES = {"y": np.eye(3), "-y": np.diag([1.0, -1.0, -1.0]), "z": QTM_YUP_TO_INTERNAL.T}
+
+
+def up_axis_to_internal(poses: ArrayLike, up: str) -> FloatArray:
+    """Poses in a right-handed frame whose up axis is ``up`` (a key of :data:`UP_AXES`) to
+    internal Z-up ones (both frames turned alike, so each body keeps its own axes)."""
+    flip = UP_AXES[up]
+    p = np.asarray(poses, dtype=float)
+    turned = make_pose(flip @ p[:, :3, :3] @ flip.T, p[:, :3, 3] @ flip.T)
+    return yup_to_internal(turned)

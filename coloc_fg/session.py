@@ -28,6 +28,7 @@ from functools import cached_property
 import numpy as np
 
 from .calibration import CalibrationMethod, CalibrationResult, calibrate
+from .clock import ClockModel, as_clock
 from .geometry import FloatArray
 from .reference import ReferenceSamples, ReferenceStream
 from .strategies import Frame, SessionContext, Strategy
@@ -89,7 +90,7 @@ class Session:
 
     def __init__(self, track_T_eye: Trajectory, tracked: np.ndarray,
                  reference: ReferenceStream, strategy: Strategy,
-                 body_T_eye: FloatArray | None, clock_offset_s: float = 0.0,
+                 body_T_eye: FloatArray | None, clock_offset_s: ClockModel | float = 0.0,
                  loss_timeout_s: float = 0.5, calibrate_s: float = 30.0,
                  calibration_method: CalibrationMethod = CalibrationMethod.PAPER):
         self.track_T_eye = track_T_eye
@@ -100,7 +101,8 @@ class Session:
         self.reference = reference
         self.strategy = strategy
         self.body_T_eye = body_T_eye
-        self.clock_offset_s = clock_offset_s
+        self.clock = as_clock(clock_offset_s)
+        self.clock_offset_s = self.clock.offset_s
         self.loss_timeout_s = loss_timeout_s
         self.calibrate_s = calibrate_s
         self.calibration_method = calibration_method
@@ -207,7 +209,7 @@ class Session:
                 self.track_T_eye.between(self._calib_start, t),
                 Trajectory(self._capture[window], self._body[window], "world",
                            self.reference.body),
-                self.calibration_method, clock_offset_s=self.clock_offset_s,
+                self.calibration_method, clock_offset_s=self.clock,
                 tracked=self.tracked[(self.track_T_eye.stamps >= self._calib_start)
                                      & (self.track_T_eye.stamps <= t)])
             self.body_T_eye = self.calibration.body_T_eye
@@ -217,7 +219,7 @@ class Session:
             if self.strategy.context is None:
                 rate_hz = 1.0 / float(np.median(np.diff(self.track_T_eye.stamps)))
                 self.strategy.reset(SessionContext(np.asarray(self.body_T_eye), rate_hz,
-                                                   self.clock_offset_s))
+                                                   self.clock))
             self._go(State.TRACK, frame, "calibration ready" if self.calibration is None
                      else f"calibrated in session ({self.calibration.pairs} pairs)")
             self.origin = self.strategy.start(frame)
@@ -242,8 +244,9 @@ class Session:
 
 
 def run_session(track_T_eye: Trajectory, tracked: np.ndarray, reference: ReferenceStream,
-                strategy: Strategy, body_T_eye: FloatArray | None, clock_offset_s: float = 0.0,
-                loss_timeout_s: float = 0.5, calibrate_s: float = 30.0,
+                strategy: Strategy, body_T_eye: FloatArray | None,
+                clock_offset_s: ClockModel | float = 0.0, loss_timeout_s: float = 0.5,
+                calibrate_s: float = 30.0,
                 calibration_method: CalibrationMethod = CalibrationMethod.PAPER
                 ) -> SessionResult:
     """:class:`Session` ``(...).run()``: ``strategy`` over one user's recording."""

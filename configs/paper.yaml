@@ -10,6 +10,14 @@ scenarios:
   - {name: patrol, repetitions: 10}
   - {name: circle, repetitions: 10}
   - {name: multi_user, users: 2, cycles: 4, runs: 3}   # 3 runs of 4 fist-bump cycles
+  # a person's real head motion in VR gameplay (OptiTrack, ../shared/data; 112 s), with the
+  # simulated SLAM and mocap on top; skipped, with a warning, where the data is not there
+  - name: gameplay
+    motion: recorded
+    head_motion:
+      path: ../../shared/data/head_motion_optitrack/real_world_head_movement_example_0.bag
+      format: "rosbag:/optitrack_node/rigid_body_0"
+      options: {up: y}      # Motive's Y-up frame
 
 strategies:
   - {name: one_time}

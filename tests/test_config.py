@@ -1,3 +1,6 @@
+import dataclasses
+import warnings
+
 import pytest
 
 from coloc_fg.config import ExperimentConfig, apply_overrides, dump_config, load_config
@@ -7,9 +10,16 @@ ROOT = __import__("pathlib").Path(__file__).resolve().parents[1]
 
 
 def test_paper_config_loads_and_equals_the_defaults_but_for_seeds():
-    cfg = load_config(ROOT / "configs" / "paper.yaml")
+    """configs/paper.yaml is the built-in defaults with three seeds, the graph among the
+    calibrations compared and the recorded gameplay head motion beside the synthetic paths
+    (skipped, with a warning, where ../shared/data is not there)."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the gameplay recording may be absent
+        cfg = load_config(ROOT / "configs" / "paper.yaml")
     assert cfg.seeds == [0, 1, 2]
-    assert [s.name for s in cfg.scenarios] == ["line", "patrol", "circle", "multi_user"]
+    names = [s.name for s in cfg.scenarios]
+    assert names[:4] == ["line", "patrol", "circle", "multi_user"]
+    assert names[4:] in ([], ["gameplay"])
     assert cfg.scenarios[3].runs == 3 and cfg.scenarios[3].users == 2
     assert [s.column for s in cfg.strategies] == ["one_time", "continuous", "threshold",
                                                   "smoothed", "smoothed_kf"]
@@ -17,12 +27,11 @@ def test_paper_config_loads_and_equals_the_defaults_but_for_seeds():
                                         "check_stale": False, "level": True}
     # the built-in defaults are the paper's protocol with one seed, and compare the quick
     # calibration methods only (not the factor graph, which takes seconds per user)
-    quick = load_config(ROOT / "configs" / "paper.yaml", ["seeds=[0]"])
-    assert quick.calibration.compare[-1] == "graph"
-    assert dump_config(load_config(ROOT / "configs" / "paper.yaml", [
-        "seeds=[0]", f"calibration.compare={[str(m) for m in quick.calibration.compare[:-1]]}"
-    ])) \
-        == dump_config(ExperimentConfig())
+    assert cfg.calibration.compare[-1] == "graph"
+    quick = dataclasses.replace(cfg, seeds=[0], scenarios=cfg.scenarios[:4],
+                                calibration=dataclasses.replace(
+                                    cfg.calibration, compare=cfg.calibration.compare[:-1]))
+    assert dump_config(quick) == dump_config(ExperimentConfig())
 
 
 def test_resolved_config_round_trips(tmp_path):

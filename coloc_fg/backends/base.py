@@ -6,6 +6,7 @@ from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
+from ..clock import ClockModel
 from ..drift import DriftModel
 from ..geometry import FloatArray
 from .adaptive import NoiseEstimate
@@ -46,9 +47,10 @@ class Backend(ABC):
         self.drift = drift or getattr(self.params, "drift", None) or DriftModel()
 
     @abstractmethod
-    def reset(self, body_T_eye: FloatArray, clock_offset_s: float = 0.0) -> None:
-        """Before the first frame: the calibration (``body_T_eye``, reference clock minus
-        headset clock [s])."""
+    def reset(self, body_T_eye: FloatArray, clock: ClockModel | float = 0.0) -> None:
+        """Before the first frame: the calibration (``body_T_eye``, and reference clock minus
+        headset clock: a :class:`~coloc_fg.clock.ClockModel`, offset and drift, or a constant
+        offset [s]; ``coloc_fg.clock.as_clock`` makes either a model)."""
 
     @abstractmethod
     def add_frame(self, t: float, track_T_eye: FloatArray) -> None:

@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .. import geometry as geo
+from ..clock import ClockModel, as_clock
 from ..drift import DriftModel, about_the_eye
 from ..geometry import FloatArray
 from .adaptive import NoiseEstimate, NoiseEstimator
@@ -91,13 +92,20 @@ class LevelMeasurements:
     def __init__(self) -> None:
         self.buffer = HeadsetBuffer()
         self.body_T_eye = np.eye(4)
-        self.clock_offset_s = 0.0
+        self.clock = ClockModel()
         self.last_eye_xyz: FloatArray | None = None
         self.walked_m = 0.0
 
-    def calibrate(self, body_T_eye: FloatArray, clock_offset_s: float) -> None:
+    def calibrate(self, body_T_eye: FloatArray, clock: ClockModel | float) -> None:
+        """The calibration: ``body_T_eye`` and the reference's clock against the headset's
+        (a :class:`~coloc_fg.clock.ClockModel`, offset and drift, or a constant offset)."""
         self.body_T_eye = np.asarray(body_T_eye, dtype=float)
-        self.clock_offset_s = clock_offset_s
+        self.clock = as_clock(clock)
+
+    @property
+    def clock_offset_s(self) -> float:
+        """The clock offset at the clock's epoch [s]."""
+        return self.clock.offset_s
 
     def add_frame(self, t: float, track_T_eye: FloatArray) -> None:
         self.buffer.add(t, track_T_eye)
@@ -110,7 +118,7 @@ class LevelMeasurements:
         """The level alignment a measurement implies, as
         :func:`coloc_fg.alignment.align_origin` computes it (None if the headset pose at the
         measurement's instant is unknown)."""
-        t = capture_t - self.clock_offset_s
+        t = self.clock.to_headset(capture_t)
         cam = self.buffer.at(t)
         if cam is None:
             return None
@@ -177,8 +185,8 @@ class LevelFilter(Backend):
         self.rejected = 0
         self.last_t: float | None = None  #: headset time of the newest measurement used
 
-    def reset(self, body_T_eye: FloatArray, clock_offset_s: float = 0.0) -> None:
-        self.measurements.calibrate(body_T_eye, clock_offset_s)
+    def reset(self, body_T_eye: FloatArray, clock: ClockModel | float = 0.0) -> None:
+        self.measurements.calibrate(body_T_eye, clock)
 
     def add_frame(self, t: float, track_T_eye: FloatArray) -> None:
         self.measurements.add_frame(t, track_T_eye)

@@ -22,7 +22,7 @@ Modules: :mod:`.result` (names and results), :mod:`.pairing`, :mod:`.hand_eye`,
 residual), :mod:`.calibrate` (by method name), :mod:`.files` (YAML).
 """
 
-from .calibrate import calibrate, calibrate_users
+from .calibrate import calibrate, calibrate_users, reestimate_clock
 from .files import load_calibration, save_calibration
 from .hand_eye import calibrate_pairs
 from .inputs import CalibrationWarning
@@ -31,4 +31,4 @@ from .result import CalibrationMethod, CalibrationResult, offset_error
 
 __all__ = ["CalibrationMethod", "CalibrationResult", "CalibrationWarning", "calibrate",
            "calibrate_pairs", "calibrate_users", "estimate_clock_offset", "load_calibration",
-           "offset_error", "pair_poses", "save_calibration"]
+           "offset_error", "pair_poses", "reestimate_clock", "save_calibration"]

@@ -1,6 +1,10 @@
 """Calibration files: what ``coloc-fg calibrate`` writes and ``coloc-fg eval --calibration``
 reads (YAML: ``body_T_eye`` and ``world_T_track`` as 4x4 row lists and as position +
-``quat_xyzw``, ``clock_offset_s``, the method, pairs and residual)."""
+``quat_xyzw``, the clock (``clock_offset_s`` at ``clock_epoch_s``, ``clock_drift_ppm``), the
+method, pairs and residual; from the graph also ``body_T_eye_covariance`` (6x6, rx ry rz tx
+ty tz), ``clock_offset_sigma_s``, ``clock_drift_sigma_ppm`` and the ``noise`` it weighed by,
+with ``noise_source``). Files without the newer keys (a constant offset, no covariance) are
+read as they were meant."""
 
 from __future__ import annotations
 
@@ -26,8 +30,20 @@ def save_calibration(path, result: CalibrationResult, extra: dict | None = None)
 
     data = {"method": str(result.method), "body_T_eye": pose(result.body_T_eye),
             "world_T_track": pose(result.world_T_track),
-            "clock_offset_s": float(result.clock_offset_s), "pairs": int(result.pairs),
-            "residual_rmse_m": float(result.residual_rmse_m), **(extra or {})}
+            "clock_offset_s": float(result.clock_offset_s),
+            "clock_drift_ppm": float(result.clock_drift_ppm),
+            "clock_epoch_s": float(result.clock_epoch_s), "pairs": int(result.pairs),
+            "residual_rmse_m": float(result.residual_rmse_m)}
+    if result.body_T_eye_cov is not None:
+        data["body_T_eye_covariance"] = np.asarray(result.body_T_eye_cov).tolist()
+    if result.clock_offset_sigma_s is not None:
+        data["clock_offset_sigma_s"] = float(result.clock_offset_sigma_s)
+    if result.clock_drift_sigma_ppm is not None:
+        data["clock_drift_sigma_ppm"] = float(result.clock_drift_sigma_ppm)
+    if result.noise is not None:
+        data["noise"] = {k: float(v) for k, v in result.noise.items()}
+        data["noise_source"] = result.noise_source
+    data.update(extra or {})
     Path(path).write_text(yaml.safe_dump(data, sort_keys=False))
 
 
@@ -52,11 +68,37 @@ def load_calibration(path) -> CalibrationResult:
             raise ConfigError(f"{p}: {key}.matrix: expected a rigid 4x4 transform")
         return m
 
+    def number(key: str, default: float | None = None, required: bool = False
+               ) -> float | None:
+        if key not in data:
+            if required:
+                raise ConfigError(f"{p}: {key}: expected a number of seconds")
+            return default
+        try:
+            value = float(data[key])
+        except (TypeError, ValueError):
+            raise ConfigError(f"{p}: {key}: expected a number, got {data[key]!r}") from None
+        if not np.isfinite(value):
+            raise ConfigError(f"{p}: {key}: expected a finite number, got {data[key]!r}")
+        return value
+
     body_T_eye, world_T_track = matrix("body_T_eye"), matrix("world_T_track")
-    try:
-        offset = float(data["clock_offset_s"])
-    except (KeyError, TypeError, ValueError):
-        raise ConfigError(f"{p}: clock_offset_s: expected a number of seconds") from None
-    return CalibrationResult(str(data.get("method", "?")), body_T_eye, world_T_track, offset,
-                             int(data.get("pairs", 0)),
-                             float(data.get("residual_rmse_m", float("nan"))))
+    cov = None
+    if "body_T_eye_covariance" in data:
+        try:
+            cov = np.array(data["body_T_eye_covariance"], dtype=float)
+        except (TypeError, ValueError):
+            cov = None
+        if cov is None or cov.shape != (6, 6) or not np.all(np.isfinite(cov)):
+            raise ConfigError(f"{p}: body_T_eye_covariance: expected a 6x6 list of numbers")
+    noise = data.get("noise")
+    if noise is not None and (not isinstance(noise, dict) or not all(
+            isinstance(v, int | float) for v in noise.values())):
+        raise ConfigError(f"{p}: noise: expected a mapping of names to numbers")
+    return CalibrationResult(
+        str(data.get("method", "?")), body_T_eye, world_T_track,
+        number("clock_offset_s", required=True),
+        int(data.get("pairs", 0)), float(data.get("residual_rmse_m", float("nan"))),
+        number("clock_drift_ppm", 0.0), number("clock_epoch_s", 0.0), cov,
+        number("clock_offset_sigma_s"), noise, data.get("noise_source"),
+        number("clock_drift_sigma_ppm"))

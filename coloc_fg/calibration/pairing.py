@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from .. import geometry as geo
+from ..clock import ClockModel, as_clock
 from ..errors import AssociationError
 from ..latency import estimate_latency
 from ..trajectory import Trajectory
@@ -14,17 +15,18 @@ FloatArray = geo.FloatArray
 
 
 def pair_poses(
-    track_T_eye: Trajectory, world_T_body: Trajectory, clock_offset_s: float = 0.0,
+    track_T_eye: Trajectory, world_T_body: Trajectory, clock: ClockModel | float = 0.0,
     max_gap_s: float = 0.1,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Pairs (A_i, B_i) at the reference samples' instants on the headset clock.
 
-    The headset is interpolated at ``capture stamp - clock_offset_s``; reference samples
+    The headset is interpolated at each capture stamp mapped onto its clock (``clock``: a
+    :class:`~coloc_fg.clock.ClockModel`, or a constant offset [s]); reference samples
     outside the headset's span, or inside a gap of it longer than ``max_gap_s``, are dropped.
     Returns (stamps on the headset clock, A (N, 4, 4), B (N, 4, 4)).
     """
     src = track_T_eye.deduplicated()
-    t = world_T_body.stamps - clock_offset_s
+    t = as_clock(clock).to_headset(world_T_body.stamps)
     inside = (t >= src.stamps[0]) & (t <= src.stamps[-1])
     idx = np.clip(np.searchsorted(src.stamps, t, side="right"), 1, len(src) - 1)
     inside &= (src.stamps[idx] - src.stamps[idx - 1]) <= max_gap_s
@@ -32,7 +34,7 @@ def pair_poses(
         raise AssociationError(
             f"only {int(inside.sum())} of {len(world_T_body)} samples of {world_T_body.name} "
             f"fall inside the headset recording {track_T_eye.name} (clock offset "
-            f"{clock_offset_s} s); pairing needs at least 3"
+            f"{as_clock(clock).offset_s} s); pairing needs at least 3"
         )
     b = src.interpolate(t[inside]).poses
     return t[inside], world_T_body.poses[inside], b

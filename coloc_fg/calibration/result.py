@@ -8,6 +8,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import geometry as geo
+from ..clock import ClockModel
 
 FloatArray = geo.FloatArray
 
@@ -42,6 +43,24 @@ class CalibrationResult:
     clock_offset_s: float
     pairs: int
     residual_rmse_m: float  #: position RMS of ``A_i X - Z B_i`` over all pairs [m]
+    clock_drift_ppm: float = 0.0  #: the offset's rate of change (the graph, long recordings)
+    clock_epoch_s: float = 0.0  #: headset time [s] at which ``clock_offset_s`` holds
+    #: (6, 6) covariance of ``body_T_eye`` (rx, ry, rz, tx, ty, tz; gtsam's tangent, the
+    #: error ``Log(estimate^-1 truth)``), if the method gives one (the graph)
+    body_T_eye_cov: FloatArray | None = None
+    clock_offset_sigma_s: float | None = None  #: the offset's standard deviation [s]
+    #: the noise the graph weighed its factors by (:meth:`.noise.NoiseFit.summary`), and
+    #: whether it came from the data (``noise_source``: ``data`` or ``model``)
+    noise: dict[str, float] | None = None
+    noise_source: str | None = None
+    #: the drift's standard deviation [ppm]; None where it was not estimated or the
+    #: recording did not resolve it (too short, or too little motion)
+    clock_drift_sigma_ppm: float | None = None
+
+    @property
+    def clock(self) -> ClockModel:
+        """Reference clock minus headset clock as a line in the headset's time."""
+        return ClockModel(self.clock_offset_s, self.clock_drift_ppm, self.clock_epoch_s)
 
     def errors(self, body_T_eye_true: FloatArray) -> tuple[float, float]:
         """Translation [m] and rotation [deg] error of ``body_T_eye`` against a truth."""

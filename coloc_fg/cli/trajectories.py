@@ -8,9 +8,20 @@ import json
 import math
 from pathlib import Path
 
+import numpy as np
+
 from .. import plots
 from ..alignment import AlignMode, apply_alignment
-from ..calibration import CalibrationMethod, calibrate, load_calibration, save_calibration
+from ..calibration import (
+    CalibrationMethod,
+    CalibrationResult,
+    calibrate,
+    load_calibration,
+    reestimate_clock,
+    save_calibration,
+)
+from ..calibration.calibrate import NOISE_SOURCES
+from ..clock import ClockModel
 from ..errors import ColocError
 from ..io import read_trajectory
 from ..metrics import AteResult, ate_paired
@@ -44,8 +55,12 @@ def _add_eval(sub: argparse._SubParsersAction) -> None:
                    help="nearest stamp as evo (default) or interpolation of EST")
     p.add_argument("--calibration", metavar="CAL.yaml",
                    help="REF is a mocap body and EST a headset: compare EST with the eye pose "
-                   "the mocap implies (body_T_eye and clock offset of coloc-fg calibrate); "
+                   "the mocap implies (body_T_eye of coloc-fg calibrate; the clock offset and "
+                   "its drift re-estimated on these two files with that body_T_eye held); "
                    "with --align none the calibration's room alignment is applied to EST")
+    p.add_argument("--keep-clock-offset", action="store_true",
+                   help="with --calibration: use the calibration's clock (its offset, and "
+                   "its drift from the calibration's epoch) instead of re-estimating it")
     p.add_argument("--normalize-quaternions", action="store_true",
                    help="accept quaternions whose norm is not 1 (within 1e-3) and normalise "
                    "them (default: an error naming the line)")
@@ -105,15 +120,21 @@ def _record(path: Path, ref: Trajectory, est: Trajectory, res: AteResult) -> Non
 
 
 def _cmd_eval(args: argparse.Namespace) -> int:
+    if args.keep_clock_offset and not args.calibration:
+        raise ColocError("--keep-clock-offset needs --calibration")
     plot = _output(args.plot, "--plot", (".png", ".pdf", ".svg"))
     recording = _output(args.rerun, "--rerun", (".rrd",))
     options = {"normalize": True} if args.normalize_quaternions else {}
     ref = read_trajectory(args.ref, args.ref_format, **options)
     est = read_trajectory(args.est, args.est_format, **options)
+    clock: ClockModel | None = None
+    note = ""
     if args.calibration:
         cal = load_calibration(args.calibration)
+        clock, note = (cal.clock, "") if args.keep_clock_offset else _run_clock(cal, est, ref)
         # the eye pose the mocap implies, on the headset's clock
-        ref = ref.shifted(-cal.clock_offset_s).compose(cal.body_T_eye, child="eye")
+        ref = Trajectory(clock.to_headset(ref.stamps), ref.poses, ref.parent, ref.child)
+        ref = ref.compose(cal.body_T_eye, child="eye")
         if args.align == "none":
             est = est.premultiply(cal.world_T_track, parent=ref.parent)
     # coloc_fg.metrics.ate, in its two steps: the pairs are drawn below
@@ -134,11 +155,20 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     written = [str(p) for p in (plot, recording) if p is not None]
     if args.json:
         out = {"ref": args.ref, "est": args.est, **res.summary()}
+        if clock is not None:
+            out.update(clock_offset_s=float(clock.offset_at(est.stamps[len(est) // 2])),
+                       clock_drift_ppm=clock.drift_ppm,
+                       clock_reestimated=not args.keep_clock_offset)
         out["transform"] = res.transform.tolist()
         if written:
             out["files"] = written
         print(json.dumps(out))
         return 0
+    if clock is not None:
+        how = ("the calibration's" if args.keep_clock_offset else
+               "re-estimated on these files; --keep-clock-offset keeps the calibration's")
+        print(f"clock offset {1000 * clock.offset_at(est.stamps[len(est) // 2]):.2f} ms in the "
+              f"middle of EST, drift {clock.drift_ppm:.1f} ppm ({how}{note})")
     print("APE w.r.t. translation part (m)")
     print(ALIGN_LABELS[args.align])
     print(f"matched {res.matched} pose pairs (max. time diff {args.t_max_diff} s, "
@@ -157,6 +187,16 @@ def _cmd_eval(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_clock(cal: CalibrationResult, headset: Trajectory, reference: Trajectory
+               ) -> tuple[ClockModel, str]:
+    """The clock of this run: the graph with the calibration's ``body_T_eye`` held (and the
+    noise it was made with, if the file says), its drift searched from the calibration's;
+    and what it says of the drift."""
+    res = reestimate_clock(cal, headset, reference)
+    return res.clock, ("" if res.clock_drift_sigma_ppm is not None else
+                       "; the drift is the calibration's: these files do not resolve one")
+
+
 def _add_calibrate(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "calibrate",
@@ -172,7 +212,11 @@ def _add_calibrate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--method", default="graph", choices=[m.value for m in CalibrationMethod],
                    help="calibration method (default: graph, the factor graph)")
     p.add_argument("--clock-offset", type=float, metavar="S",
-                   help="mocap clock minus headset clock [s] (default: estimated)")
+                   help="mocap clock minus headset clock [s] (default: estimated, with its "
+                   "drift on a recording of 90 s or more)")
+    p.add_argument("--noise", default="data", choices=NOISE_SOURCES,
+                   help="the graph's noise: fitted to the recording (data, default) or the "
+                   "built-in constants, a Quest 2's and a mocap's (model)")
     p.add_argument("--out", required=True, metavar="CAL.yaml", help="where to write it")
     p.set_defaults(func=_cmd_calibrate)
 
@@ -180,12 +224,28 @@ def _add_calibrate(sub: argparse._SubParsersAction) -> None:
 def _cmd_calibrate(args: argparse.Namespace) -> int:
     headset = read_trajectory(args.headset, args.headset_format)
     mocap = read_trajectory(args.mocap, args.mocap_format)
-    res = calibrate(headset, mocap, args.method, clock_offset_s=args.clock_offset)
+    res = calibrate(headset, mocap, args.method, clock_offset_s=args.clock_offset,
+                    noise=args.noise)
     save_calibration(args.out, res, {"headset": str(args.headset), "mocap": str(args.mocap)})
     pos = res.body_T_eye[:3, 3]
     print(f"{args.method}: body_T_eye translation ({pos[0]:.4f}, {pos[1]:.4f}, {pos[2]:.4f}) m, "
-          f"clock offset {1000 * res.clock_offset_s:.2f} ms, residual "
-          f"{1000 * res.residual_rmse_m:.2f} mm over {res.pairs} pairs -> {args.out}")
+          f"clock offset {1000 * res.clock_offset_s:.2f} ms (drift {res.clock_drift_ppm:.1f} "
+          f"ppm), residual {1000 * res.residual_rmse_m:.2f} mm over {res.pairs} pairs "
+          f"-> {args.out}")
+    if res.body_T_eye_cov is not None:
+        sd = np.sqrt(np.diag(res.body_T_eye_cov))
+        print(f"  sigma: translation ({1000 * sd[3]:.2f}, {1000 * sd[4]:.2f}, "
+              f"{1000 * sd[5]:.2f}) mm, rotation {np.degrees(sd[:3]).max():.4f} deg, clock "
+              + (f"offset {1000 * res.clock_offset_sigma_s:.3f} ms" if res.clock_offset_sigma_s
+                 else "offset not resolved by the curvature"))
+    if res.noise is not None:
+        n = res.noise
+        print(f"  noise ({res.noise_source}): reference {1000 * n['meas_pos_m']:.3f} mm / "
+              f"{n['meas_rot_deg']:.4f} deg, headset {1000 * n['headset_pos_m']:.3f} mm / "
+              f"{n['headset_rot_deg']:.4f} deg, drift {1000 * n['drift_pos_per_sqrt_s_m']:.3f} "
+              f"mm/sqrt(s) + {1000 * n['drift_pos_per_sqrt_m_m']:.3f} mm/sqrt(m), "
+              f"{n['drift_yaw_per_sqrt_s_deg']:.4f} deg/sqrt(s) + "
+              f"{n['drift_yaw_per_sqrt_m_deg']:.4f} deg/sqrt(m)")
     return 0
 
 

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from ..calibration import calibrate
+from ..calibration import calibrate, reestimate_clock
+from ..clock import ClockModel
 from ..config import ExperimentConfig, ScenarioSpec
 from ..errors import ColocError
 from ..io import read_trajectory, references
@@ -27,7 +28,7 @@ from ..sim.network import simulate_links
 from ..sim.paths import ROOM_HALF_SIZE_M
 from ..strategies import make_strategy
 from ..trajectory import Trajectory
-from .calibrations import calibrate_run
+from .calibrations import calibrate_run, noise_source
 from .evaluate import multi_user_metrics, receive_links, session_metrics
 from .plan import Cell, CellKind
 from .rerun_recording import record_run
@@ -102,10 +103,11 @@ def reissue(result: CellResult) -> None:
 def sim_config(cfg: ExperimentConfig, spec: ScenarioSpec) -> SimConfig:
     """What the simulator needs of a config for one scenario."""
     multi = spec.motion == "multi_user"
+    head = _read(spec.head_motion) if spec.head_motion is not None else None
     return SimConfig(rate_hz=cfg.rate_hz, repetitions=spec.repetitions,
                      n_users=spec.users if multi else 1, cycles=spec.cycles,
                      duration_s=spec.duration_s, walk=cfg.walk, headset=cfg.headset,
-                     mocap=cfg.mocap)
+                     mocap=cfg.mocap, head_motion=head)
 
 
 def run_simulated(cell: Cell) -> CellResult:
@@ -115,7 +117,7 @@ def run_simulated(cell: Cell) -> CellResult:
                   run=cell.run)
     calibrations, cal_rows = calibrate_run(cfg, spec, sc, cell.seed, cell.run, run_id)
     rows: list[Row] = []
-    users = [_user_run(user, cfg.mocap.clock_offset_s) for user in sc.users]
+    users = [_user_run(user, cfg.mocap.clock) for user in sc.users]
     links = receive_links(simulate_links(sc.stamps, len(sc.users), cfg.network,
                                          cfg.sharing.ping_hz, [cell.seed, cell.run, 7]),
                           cfg.sharing) if len(sc.users) > 1 else {}
@@ -163,11 +165,11 @@ def with_oracle(params: dict, cfg: ExperimentConfig) -> dict:
     return {**params, "backend_params": handed}
 
 
-def _user_run(user: SimUser, clock_offset_s: float) -> UserRun:
+def _user_run(user: SimUser, clock: ClockModel) -> UserRun:
     truth = user.truth
     return UserRun(user.name, truth.world_T_eye, {"left_hand": truth.world_T_lhand,
                                                   "right_hand": truth.world_T_rhand},
-                   user.mocap, clock_offset_s, user.headset.recovery_stamps)
+                   user.mocap, clock, user.headset.recovery_stamps)
 
 
 def _read(spec: FileSpec) -> Trajectory:
@@ -194,37 +196,49 @@ def run_recording(cell: Cell) -> CellResult:
     """Every strategy on one recorded session (see :class:`~coloc_fg.config.RecordingSpec`).
 
     The calibration (``calibration.method``, on the calibration recording if given) yields
-    ``body_T_eye`` and the clock offset; the reference eye, for ``ate_rmse``, is the
-    reference's body at the headset's instants (clock offset applied) carrying that offset.
+    ``body_T_eye`` and the clock (offset and drift); the sessions run with those, as they
+    would live. The run's own clock is then estimated with that ``body_T_eye`` held
+    (:func:`~coloc_fg.calibration.reestimate_clock`: the two machines' clocks drift apart
+    between runs), and the reference eye, for ``ate_rmse``, is the reference's body at the
+    headset's instants on that clock, carrying the offset. Both clocks are reported.
     """
     cfg, rec = cell.experiment, cell.recording
     headset = _read(rec.headset)
     recorded = _reference(rec.reference or rec.mocap, rec.mocap_arrival, rec.latency_ms)
     body = recorded.trajectory("capture")
     method = cfg.calibration.method  # not "truth": the config refuses it with recordings
+    noise = noise_source(cfg, recorded=True)
     if rec.calibration_headset is not None:
         cal_ref = _reference(rec.calibration_reference or rec.calibration_mocap)
-        cal = calibrate(_read(rec.calibration_headset), cal_ref.trajectory("capture"), method)
+        cal = calibrate(_read(rec.calibration_headset), cal_ref.trajectory("capture"), method,
+                        noise=noise)
+        run_clock = reestimate_clock(cal, headset, body).clock
     else:
-        cal = calibrate(headset, body, method)
+        cal = calibrate(headset, body, method, noise=noise)
+        run_clock = cal.clock
+    mid = 0.5 * (headset.stamps[0] + headset.stamps[-1])
     cal_rows = [CalibrationRow(cfg.experiment, rec.name, 0, "user1", str(method), metric,
                                value, unit) for metric, value, unit in (
         ("clock_offset", 1000 * cal.clock_offset_s, "ms"),
+        ("clock_drift", cal.clock_drift_ppm, "ppm"),
+        ("run_clock_offset", 1000 * float(run_clock.offset_at(mid)), "ms"),
+        ("run_clock_drift", run_clock.drift_ppm, "ppm"),
         ("calib_residual", cal.residual_rmse_m, "m"))]
+    # the reference arrives when it does: on the headset clock by the run's own clock
     stream = recorded.with_arrival_stamps(
-        np.maximum.accumulate(recorded.arrival_stamps - cal.clock_offset_s))
+        np.maximum.accumulate(run_clock.to_headset(recorded.arrival_stamps)))
     # only headset frames the reference covers (on the headset clock) are evaluated
-    t_ref = body.stamps - cal.clock_offset_s
+    t_ref = run_clock.to_headset(body.stamps)
     headset = headset[(headset.stamps >= t_ref[0]) & (headset.stamps <= t_ref[-1])]
-    truth = body.shifted(-cal.clock_offset_s).interpolate(headset.stamps) \
-        .compose(cal.body_T_eye, child="eye")
+    truth = Trajectory(t_ref, body.poses, body.parent, body.child) \
+        .interpolate(headset.stamps).compose(cal.body_T_eye, child="eye")
     tracked = np.ones(len(headset), dtype=bool)
     rows = []
-    user = UserRun("user1", truth, {}, stream, cal.clock_offset_s, np.zeros(0))
+    user = UserRun("user1", truth, {}, stream, run_clock, np.zeros(0))
     for k, sspec in enumerate(cfg.strategies):
         strategy = make_strategy(sspec.name, sspec.params, f"strategies[{k}].params")
         res = run_session(headset, tracked, stream, strategy, cal.body_T_eye,
-                          cal.clock_offset_s, cfg.session.loss_timeout_s)
+                          cal.clock, cfg.session.loss_timeout_s)
         user.sessions[sspec.column] = res
         for metric, (value, unit) in session_metrics(res, truth, cfg.metrics,
                                                      rec.name).items():

@@ -64,6 +64,8 @@ class Cell:
             duration = spec.duration_s
         elif spec.motion == "multi_user":
             duration = 30.0 * spec.cycles
+        elif spec.motion == "recorded":
+            duration = 120.0  # unknown until read: about a recording's length
         else:
             one = pa.path_duration(pa.SINGLE_USER_PATHS[spec.motion](1, cfg.walk))
             duration = one * spec.repetitions

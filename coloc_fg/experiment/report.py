@@ -73,24 +73,33 @@ def format_tables(rows: list[Row], calibration_rows: list[CalibrationRow],
                                                        zip(cells, cols, strict=True))]))
         lines.append("")
 
-    def mean_of(method: str, metric: str) -> float | None:
-        vals = [r.value for r in calibration_rows if r.method == method and r.metric == metric]
+    def mean_of(method: str, metric: str, scenario: str | None = None) -> float | None:
+        vals = [r.value for r in calibration_rows if r.method == method and r.metric == metric
+                and scenario in (None, r.scenario)]
         return float(np.mean(vals)) if vals else None
 
     methods = sorted({r.method for r in calibration_rows})
-    if methods:
+    simulated = [m for m in methods if mean_of(m, "calib_translation_error") is not None]
+    if simulated:
         lines.append("calibration (mean over users)")
-        for m in methods:
-            parts = []
-            t = mean_of(m, "calib_translation_error")
-            if t is not None:
-                parts.append(f"error {1000 * t:.2f} mm / {mean_of(m, 'calib_rotation_error'):.3f}"
-                             " deg")
-            off = mean_of(m, "clock_offset")
-            if off is not None:
-                parts.append(f"clock offset {off:.1f} ms, residual "
-                             f"{1000 * (mean_of(m, 'calib_residual') or 0):.2f} mm")
-            lines.append(f"  {m:<12} " + "; ".join(parts))
+        for m in simulated:
+            t = 1000 * (mean_of(m, "calib_translation_error") or 0.0)
+            lines.append(f"  {m:<12} error {t:.2f} mm / "
+                         f"{mean_of(m, 'calib_rotation_error'):.3f} deg")
+        lines.append("")
+    recorded = sorted({(r.scenario, r.method) for r in calibration_rows
+                       if r.metric == "clock_offset"})
+    if recorded:
+        lines.append("calibration of each recording: the calibration recording's clock, "
+                     "the run's own (re-estimated)")
+        for scenario, m in recorded:
+            def get(metric: str, sc: str = scenario, mm: str = m) -> float:
+                return mean_of(mm, metric, sc) or 0.0
+            lines.append(
+                f"  {scenario:<12} {m:<6} clock offset {get('clock_offset'):.1f} ms (drift "
+                f"{get('clock_drift'):.1f} ppm), on the run {get('run_clock_offset'):.1f} ms "
+                f"(drift {get('run_clock_drift'):.1f} ppm); residual "
+                f"{1000 * get('calib_residual'):.2f} mm")
         lines.append("")
     return "\n".join(lines)
 

@@ -69,7 +69,7 @@ def record_run(key: str, users: list[UserRun], room_half_size_m: float | None) -
             w.poses(f"world/{u}/truth/{hand}", traj.stamps, traj.poses)
         ref = user.reference
         m = ref.measured
-        w.poses(f"world/{u}/reference", ref.capture_stamps[m] - user.clock_offset_s,
+        w.poses(f"world/{u}/reference", user.clock.to_headset(ref.capture_stamps[m]),
                 ref.world_T_body[m])
         w.poses(f"world/{u}/reference_arrived", ref.arrival_stamps[m], ref.world_T_body[m])
         if len(user.relocalisations):

@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..clock import ClockModel
 from ..geometry import FloatArray
 from ..reference import ReferenceStream
 from ..session import SessionResult
@@ -30,7 +31,7 @@ class UserRun:
     world_T_eye: Trajectory  #: the truth (simulation) or the reference eye (recordings)
     hands: dict[str, Trajectory]  #: ``left_hand``/``right_hand`` truth, if known
     reference: ReferenceStream
-    clock_offset_s: float  #: reference clock minus headset clock (true, or calibrated)
+    clock: ClockModel  #: reference clock minus headset clock (true, or calibrated)
     relocalisations: FloatArray  #: when the headset's tracking jumped [s] (if known)
     sessions: dict[str, SessionResult] = field(default_factory=dict)
 

@@ -64,25 +64,18 @@ def _read(path: str | Path, normalize: bool) -> tuple[np.ndarray, np.ndarray, np
     return data[:, 0], data[:, 1:4], data[:, 4:8]
 
 
-UP_AXES = {"y": np.eye(3), "-y": np.diag([1.0, -1.0, -1.0]),
-           "z": geo.QTM_YUP_TO_INTERNAL.T}
-
-
 def read_optitrack_csv(path: str | Path, selector: str | None = None,
                        parent: str = "optitrack", child: str = "body",
                        normalize: bool = False) -> Trajectory:
     """OptiTrack rigid body (right-handed, m; up axis +Y unless ``selector`` says) into
     internal Z-up axes."""
     up = (selector or "y").lower()
-    if up not in UP_AXES:
+    if up not in geo.UP_AXES:
         raise FormatError(path, f"up axis {selector!r} unknown; expected one of "
-                          f"{', '.join(UP_AXES)}")
+                          f"{', '.join(geo.UP_AXES)}")
     t, pos, quat = _read(path, normalize)
     raw = geo.from_pos_quat_xyzw(pos, quat)
-    # turn the given up axis onto +Y (a proper rotation of both frames), then Y-up -> Z-up
-    flip = UP_AXES[up]
-    raw = geo.make_pose(flip @ raw[:, :3, :3] @ flip.T, raw[:, :3, 3] @ flip.T)
-    return Trajectory(t, geo.yup_to_internal(raw), parent, child)
+    return Trajectory(t, geo.up_axis_to_internal(raw, up), parent, child)
 
 
 def read_unity_csv(path: str | Path, parent: str = "unity_world", child: str = "eye",

@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import geometry as geo
 from ..errors import FormatError
 from ..trajectory import Trajectory
 from ._text import check_values
@@ -30,13 +31,18 @@ def _stamp(header) -> float:
 
 
 def read_rosbag(path: str | Path, selector: str | None = None, stamp: str = "header",
-                normalize: bool = False) -> Trajectory:
+                normalize: bool = False, up: str = "z") -> Trajectory:
+    """Poses of one topic (see the module docstring); ``up`` is the up axis of the poses'
+    frame (``z``, ROS's convention, by default; ``y`` for a mocap node that publishes in
+    Motive's or QTM's Y-up frame, ``-y``), converted to internal Z-up."""
     from rosbags.highlevel import AnyReader
 
     if not selector:
         raise FormatError(path, "no topic given; use rosbag:/topic (or rosbag:/tf#child)")
     if stamp not in ("header", "bag"):
         raise FormatError(path, f"stamp must be 'header' or 'bag', got {stamp!r}")
+    if up not in geo.UP_AXES:
+        raise FormatError(path, f"up must be one of {', '.join(geo.UP_AXES)}, got {up!r}")
     topic, _, child = selector.partition("#")
     p = Path(path)
     if not p.exists():
@@ -89,6 +95,7 @@ def read_rosbag(path: str | Path, selector: str | None = None, stamp: str = "hea
     check_values(p, None, np.array(stamps), data[:, :3], data[:, 3:], normalize,
                  what=f"topic {topic}:", unit="message")
     order = np.argsort(np.array(stamps), kind="stable")
-    return Trajectory.from_pos_quat_xyzw(np.array(stamps)[order], data[order, :3],
+    traj = Trajectory.from_pos_quat_xyzw(np.array(stamps)[order], data[order, :3],
                                          data[order, 3:], parent or "ros",
                                          child or topic.strip("/").replace("/", "_"))
+    return traj if up == "z" else traj.replace(poses=geo.up_axis_to_internal(traj.poses, up))

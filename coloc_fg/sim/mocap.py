@@ -3,9 +3,10 @@
 The rigid body sits at a fixed, unknown offset from the eye centre: ``world_T_eye =
 world_T_body @ body_T_eye``. Each sample is captured at the mocap rate (with a random phase
 against the headset's frames), carries its capture stamp on the mocap clock (the headset clock
-plus ``clock_offset_s``) and arrives at the client ``latency_ms`` later on the headset clock,
-with jitter, in order (TCP). Samples can be lost to occlusion (bursts), be outliers (a marker
-swap), and before streaming starts the server sends a placeholder value.
+plus ``clock_offset_s``, drifting by ``clock_drift_ppm``) and arrives at the client
+``latency_ms`` later on the headset clock, with jitter, in order (TCP). Samples can be lost
+to occlusion (bursts), be outliers (a marker swap), and before streaming starts the server
+sends a placeholder value.
 
 Defaults: 100 Hz, 70 ms latency (the paper's cross-correlation estimate, 7 frames at 100 Hz),
 4 ms jitter, sub-millimetre noise (Qualisys' own figures are well below 1 mm), 2 % of the
@@ -21,6 +22,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 from .. import geometry as geo
+from ..clock import ClockModel
 from ..errors import ConfigError
 from ..mocap import PLACEHOLDER_POSE, MocapStream
 from ..trajectory import Trajectory
@@ -34,7 +36,8 @@ class MocapModel:
     rate_hz: float = 100.0
     latency_ms: float = 70.0  #: mean transport latency, capture to arrival
     latency_jitter_ms: float = 4.0  #: sigma of the latency
-    clock_offset_s: float = 0.0  #: mocap clock minus headset clock
+    clock_offset_s: float = 0.0  #: mocap clock minus headset clock (at headset time 0)
+    clock_drift_ppm: float = 0.0  #: its rate of change (a quartz's tolerance: tens of ppm)
     noise_pos_m: float = 0.0005
     noise_rot_deg: float = 0.1
     dropout_fraction: float = 0.02  #: fraction of samples lost to occlusion
@@ -65,12 +68,20 @@ class MocapModel:
             if not 0 <= v <= most:
                 raise ConfigError(f"MocapModel.{name} must be in [0, {most:g}] (beyond, no "
                                   f"motion capture measures), got {v}")
+        if not abs(self.clock_drift_ppm) <= 1000.0:
+            raise ConfigError(f"MocapModel.clock_drift_ppm must be within 1000 ppm, got "
+                              f"{self.clock_drift_ppm}")
         if not abs(self.clock_offset_s) <= 3600.0:
             raise ConfigError(f"MocapModel.clock_offset_s must be within an hour, got "
                               f"{self.clock_offset_s}")
         if not all(abs(v) <= 1.0 for v in self.offset_pos_m):
             raise ConfigError(f"MocapModel.offset_pos_m must be within 1 m of the eye, got "
                               f"{self.offset_pos_m}")
+
+    @property
+    def clock(self) -> ClockModel:
+        """Mocap clock minus headset clock over the headset's time (epoch 0)."""
+        return ClockModel(self.clock_offset_s, self.clock_drift_ppm, 0.0)
 
     def draw_offset(self, rng: np.random.Generator) -> FloatArray:
         """A user's ``body_T_eye`` (4, 4)."""
@@ -140,5 +151,5 @@ def simulate_mocap(
     poses[~valid] = np.nan
     latency = rng.normal(model.latency_ms, model.latency_jitter_ms, n) / 1000.0
     arrival = np.maximum.accumulate(capture + np.maximum(latency, 0.0))
-    return MocapStream(body, capture + model.clock_offset_s, arrival, poses, valid, placeholder,
-                       outlier)
+    return MocapStream(body, capture + model.clock.offset_at(capture), arrival, poses, valid,
+                       placeholder, outlier)

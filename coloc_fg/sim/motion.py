@@ -3,7 +3,8 @@
 :func:`head_and_hands` turns a planar path (:mod:`coloc_fg.sim.paths`) into eye and controller
 poses with human-like motion on top: vertical bob and lateral sway at the step frequency, slow
 look-around in yaw and pitch, the eye sitting in front of the neck so that head rotations move
-it, and arm swing.
+it, and arm swing. :func:`recorded_head` takes a person's real head motion from a recording
+instead (hands carried below it).
 """
 
 from __future__ import annotations
@@ -66,6 +67,43 @@ class BodyMotion:
         return _eye_pose(neck, yaw, pitch, roll, self.neck_to_eye)
 
 
+def _hands(torso_xyz: FloatArray, heading: FloatArray, fwd: FloatArray, left: FloatArray,
+           swing: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """Left and right controllers relative to the torso (heading only), swinging opposite to
+    each other (``world_T_torso @ torso_T_hand`` written out: the torso is level, the hands
+    point a little down)."""
+    hand_rot = geo.euler_zyx(heading, np.radians(30.0), 0.0)
+    n = len(torso_xyz)
+
+    def hand(forward: FloatArray, lateral: float) -> FloatArray:
+        return geo.make_pose(hand_rot, torso_xyz + np.column_stack(
+            [forward * fwd[:, 0] + lateral * left[:, 0], forward * fwd[:, 1]
+             + lateral * left[:, 1], np.full(n, -0.5)]))
+
+    return hand(0.22 - swing, 0.2), hand(0.22 + swing, -0.2)
+
+
+def recorded_head(world_T_head: FloatArray, stamps: FloatArray) -> BodyMotion:
+    """Eye and controller poses from a recorded head (``world_T_head`` (N, 4, 4) at
+    ``stamps``, taken as the eye): the controllers are carried level below it, turned with
+    the head's heading smoothed over a second (a torso does not follow every glance)."""
+    poses = np.asarray(world_T_head, dtype=float)
+    yaw = np.unwrap(geo.yaw_of(poses))
+    rate = (len(stamps) - 1) / max(float(stamps[-1] - stamps[0]), 1e-9)
+    width = max(1, int(round(rate)))
+    kernel = np.ones(width) / width
+    heading = np.convolve(np.pad(yaw, (width // 2, width - 1 - width // 2), mode="edge"),
+                          kernel, mode="valid")
+    fwd = np.column_stack([np.cos(heading), np.sin(heading)])
+    left = np.column_stack([-fwd[:, 1], fwd[:, 0]])
+    torso = poses[:, :3, 3] - np.column_stack([0.1 * fwd, np.zeros(len(poses))])
+    lhand, rhand = _hands(torso, heading, fwd, left, np.zeros(len(poses)))
+    pitch = np.arcsin(np.clip(-poses[:, 2, 0], -1.0, 1.0))
+    roll = np.arctan2(poses[:, 2, 1], poses[:, 2, 2])
+    return BodyMotion(poses, lhand, rhand, np.asarray(stamps, dtype=float), poses[:, :3, 3],
+                      np.column_stack([yaw, pitch, roll]), np.zeros(3))
+
+
 def head_and_hands(path: PlanarPath, eye_height_m: float, w: WalkParams,
                    rng: np.random.Generator,
                    contact_points: FloatArray | None = None) -> BodyMotion:
@@ -95,19 +133,9 @@ def head_and_hands(path: PlanarPath, eye_height_m: float, w: WalkParams,
     neck = np.column_stack([neck_xy, neck_z])
     world_T_eye = _eye_pose(neck, yaw, pitch, roll, neck_to_eye)
 
-    # controllers: relative to the torso (heading only), swinging opposite to each other
-    # (world_T_torso @ torso_T_hand, written out: the torso is level, the hands point down)
     torso_xyz = np.column_stack([path.xy, np.full(len(t), eye_height_m)])
     swing = 0.06 * gait * np.sin(np.pi * steps)
-    hand_rot = geo.euler_zyx(heading, np.radians(30.0), 0.0)  # pointing a little down
-
-    def hand(forward: FloatArray, lateral: float) -> FloatArray:
-        return geo.make_pose(hand_rot, torso_xyz + np.column_stack(
-            [forward * fwd[:, 0] + lateral * left[:, 0], forward * fwd[:, 1]
-             + lateral * left[:, 1], np.full(len(t), -0.5)]))
-
-    world_T_rhand = hand(0.22 + swing, -0.2)
-    world_T_lhand = hand(0.22 - swing, 0.2)
+    world_T_lhand, world_T_rhand = _hands(torso_xyz, heading, fwd, left, swing)
     if contact_points is not None and np.any(path.reach > 0):
         a = path.reach[:, None]
         rpos = world_T_rhand[:, :3, 3] * (1 - a) + contact_points * a

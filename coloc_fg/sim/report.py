@@ -35,8 +35,8 @@ def simulate_protocol_report(
             truth = user.truth.world_T_eye
             tracked = user.headset.tracked
             slam = user.headset.track_T_eye[tracked]
-            body_truth = truth.interpolate(user.mocap.trajectory().stamps
-                                           - cfg.mocap.clock_offset_s)
+            body_truth = truth.interpolate(cfg.mocap.clock.to_headset(
+                user.mocap.trajectory().stamps))
             body_meas = user.mocap.trajectory().compose(user.truth.body_T_eye, child="eye")
             mocap_err = np.linalg.norm(body_meas.positions - body_truth.positions, axis=1)
             lat = estimate_latency(user.headset.track_T_eye, user.mocap.trajectory("arrival"))
@@ -54,8 +54,8 @@ def simulate_protocol_report(
                 "mocap_outliers": int(user.mocap.outlier.sum()),
                 "mocap_lost_fraction": float(1.0 - user.mocap.valid.mean()),
                 "latency_true_ms": float(1000 * np.mean(
-                    user.mocap.arrival_stamps - user.mocap.capture_stamps
-                    + cfg.mocap.clock_offset_s)),
+                    user.mocap.arrival_stamps
+                    - cfg.mocap.clock.to_headset(user.mocap.capture_stamps))),
                 "latency_estimate_ms": lat.latency_ms,
                 "latency_frames": lat.lag_frames,
                 "fistbumps": int(len(sc.fistbump_stamps)),

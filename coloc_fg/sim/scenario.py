@@ -2,7 +2,9 @@
 
 ``simulate("line", SimConfig(), seed=0)`` gives one continuous run of the line motion (10
 repetitions by default); ``simulate("multi_user", ..., run=k)`` one of the multi-user runs
-(2 users, 4 fist-bump cycles). Every random draw comes from one
+(2 users, 4 fist-bump cycles); ``simulate("recorded", SimConfig(head_motion=...))`` one user
+whose head moves as a recorded person's did (:attr:`SimConfig.head_motion`), with the
+simulated SLAM and mocap on top. Every random draw comes from one
 :class:`numpy.random.SeedSequence` of (seed, scenario, run), spawned per user, so a result
 depends on nothing but its arguments.
 """
@@ -23,15 +25,17 @@ from ..trajectory import Trajectory
 from . import paths as pa
 from .headset import HeadsetModel, HeadsetRecording, simulate_headset
 from .mocap import MocapModel, simulate_mocap
-from .motion import head_and_hands
+from .motion import head_and_hands, recorded_head
 from .walk import CALIBRATION_LOOK, WalkParams
 
 SCENARIOS = ("line", "patrol", "circle", "multi_user")
 #: A calibration recording: slow walking with wide head rotations (not part of the protocol).
 CALIBRATION = "calibration"
+#: One user whose head moves as recorded (:attr:`SimConfig.head_motion`).
+RECORDED = "recorded"
 MAX_FRAMES = 5_000_000  #: users x frames of one run (about 1.2 kB of arrays each)
 MAX_COUNT = 1000  #: repetitions, cycles of one run; users at most 100
-_SEED_INDEX = {name: i for i, name in enumerate((*SCENARIOS, CALIBRATION))}
+_SEED_INDEX = {name: i for i, name in enumerate((*SCENARIOS, CALIBRATION, RECORDED))}
 FloatArray = geo.FloatArray
 
 
@@ -48,6 +52,9 @@ class SimConfig:
     walk: WalkParams = field(default_factory=WalkParams)
     headset: HeadsetModel = field(default_factory=HeadsetModel)
     mocap: MocapModel = field(default_factory=MocapModel)
+    #: ``recorded``: the head's motion (``world_T_head``, internal axes, taken as the eye),
+    #: played from its start, centred in the room at the user's eye height
+    head_motion: Trajectory | None = None
 
     def __post_init__(self) -> None:
         if not 60.0 <= self.rate_hz <= 120.0:
@@ -93,6 +100,35 @@ class Scenario:
         return self.users[0].truth.world_T_eye.stamps
 
 
+def _recorded_duration(cfg: SimConfig) -> float:
+    """How long a ``recorded`` run lasts: the recording's length, or ``duration_s`` if that
+    is shorter (a recording is not looped: its end would jump back to its start)."""
+    rec = cfg.head_motion
+    if rec is None:
+        raise ConfigError(f"scenario {RECORDED!r} needs SimConfig.head_motion, a recorded "
+                          "head trajectory")
+    if len(rec) < 2 or rec.duration < 1.0:
+        raise ConfigError(f"scenario {RECORDED!r}: the head motion {rec.name} lasts "
+                          f"{rec.duration:.3f} s; at least 1 s is needed")
+    if cfg.duration_s is not None and cfg.duration_s > rec.duration:
+        raise ConfigError(f"scenario {RECORDED!r}: duration_s {cfg.duration_s:g} s is longer "
+                          f"than the head motion {rec.name} ({rec.duration:.1f} s)")
+    length = rec.duration if cfg.duration_s is None else cfg.duration_s
+    return math.floor(length * cfg.rate_hz) / cfg.rate_hz  # the last frame inside it
+
+
+def _placed_head(rec: Trajectory | None, stamps: FloatArray, height: float) -> FloatArray:
+    """The recorded head on the run's frame grid (from the recording's start), its mean
+    position moved to the room's centre and its median height to the user's eye height."""
+    assert rec is not None
+    at = np.minimum(rec.stamps[0] + stamps, rec.stamps[-1])
+    poses = rec.deduplicated().interpolate(at).poses.copy()
+    pos = poses[:, :3, 3]
+    pos[:, :2] -= pos[:, :2].mean(axis=0)
+    pos[:, 2] += height - float(np.median(pos[:, 2]))
+    return poses
+
+
 def _single_user_segments(name: str, cfg: SimConfig) -> list[pa.Segment]:
     make = pa.SINGLE_USER_PATHS[name]  # line, patrol, circle or calibration
     reps = cfg.repetitions
@@ -116,10 +152,13 @@ def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 
     cfg = cfg or SimConfig()
     if name not in _SEED_INDEX:
         raise ConfigError(f"unknown scenario {name!r}; known: {', '.join(SCENARIOS)}, "
-                          f"{CALIBRATION}")
+                          f"{CALIBRATION}, {RECORDED}")
     ss = np.random.SeedSequence([seed, _SEED_INDEX[name], run])
     path_rng = np.random.default_rng(ss.spawn(1)[0])
-    if name == "multi_user":
+    if name == RECORDED:
+        paths, bumps, n_users = [], [], 1
+        duration = _recorded_duration(cfg)
+    elif name == "multi_user":
         cycles = cfg.cycles
         if cfg.duration_s is not None:
             _, bumps = pa.multi_user_paths(cfg.n_users, 1, cfg.walk,
@@ -129,9 +168,10 @@ def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 
         n_users = cfg.n_users
     else:
         paths, bumps, n_users = [_single_user_segments(name, cfg)], [], 1
-    duration = max(pa.path_duration(p) for p in paths) + 1.0
-    if cfg.duration_s is not None:
-        duration = cfg.duration_s
+    if paths:
+        duration = max(pa.path_duration(p) for p in paths) + 1.0
+        if cfg.duration_s is not None:
+            duration = cfg.duration_s
     frames = n_users * duration * cfg.rate_hz
     if not frames <= MAX_FRAMES:
         raise ConfigError(f"scenario {name!r} would simulate {frames:.3g} frames ({n_users} "
@@ -148,13 +188,16 @@ def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 
         rng = np.random.default_rng(user_ss)
         person = rng if user_seeds is None else np.random.default_rng([user_seeds[i], i])
         height = person.uniform(*cfg.eye_height_m)
-        planar = pa.sample_path(paths[i], stamps)
-        contact = None
-        if name == "multi_user":
-            direction = np.array([np.cos(np.pi + 2 * np.pi * i / n_users),
-                                  np.sin(np.pi + 2 * np.pi * i / n_users)])
-            contact = np.tile(np.r_[0.04 * direction, 1.25], (len(stamps), 1))
-        body = head_and_hands(planar, height, walk, rng, contact)
+        if name == RECORDED:
+            body = recorded_head(_placed_head(cfg.head_motion, stamps, height), stamps)
+        else:
+            planar = pa.sample_path(paths[i], stamps)
+            contact = None
+            if name == "multi_user":
+                direction = np.array([np.cos(np.pi + 2 * np.pi * i / n_users),
+                                      np.sin(np.pi + 2 * np.pi * i / n_users)])
+                contact = np.tile(np.r_[0.04 * direction, 1.25], (len(stamps), 1))
+            body = head_and_hands(planar, height, walk, rng, contact)
         world_T_eye = Trajectory.adopt(stamps, body.world_T_eye, "world", "eye")
         drawn = cfg.mocap.draw_offset(person)
         offset = drawn if body_T_eye is None else np.asarray(body_T_eye[i], dtype=float)

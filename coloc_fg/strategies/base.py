@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from ..alignment import align_origin
+from ..clock import ClockModel
 from ..geometry import FloatArray
 from ..params import build_dataclass
 from ..reference import ReferenceSamples
@@ -41,7 +42,13 @@ class SessionContext:
 
     body_T_eye: FloatArray
     rate_hz: float
-    clock_offset_s: float = 0.0
+    #: reference clock minus headset clock (offset and drift)
+    clock: ClockModel = field(default_factory=ClockModel)
+
+    @property
+    def clock_offset_s(self) -> float:
+        """The clock offset at the clock's epoch [s]."""
+        return self.clock.offset_s
 
 
 class Strategy:

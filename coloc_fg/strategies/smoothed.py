@@ -95,7 +95,7 @@ class Smoothed(Strategy):
         super().reset(context)
         self.backend = make_backend(self.params.backend, self.params.backend_params,
                                     key="params.backend_params")
-        self.backend.reset(context.body_T_eye, context.clock_offset_s)
+        self.backend.reset(context.body_T_eye, context.clock)
         self.prev_cam: np.ndarray | None = None
         self.prev_t: float | None = None
         self.last_origin: np.ndarray | None = None

@@ -60,7 +60,7 @@ def test_graph_is_a_calibration_method():
 
 def test_n_users_in_one_graph():
     """Three users in one graph: without a shared unknown the joint solve is the separate
-    ones (same estimate to 1e-6); with their headsets on one clock, one clock offset is
+    ones (the same estimate to 1e-6); with their headsets on one clock, one clock offset is
     estimated from all three, within 0.5 ms, and every body_T_eye within 1.5 mm."""
     cfg = SimConfig(duration_s=30.0, mocap=MocapModel(clock_offset_s=0.137))
     users = [simulate("calibration", cfg, seed=s).users[0] for s in (1, 2, 3)]
