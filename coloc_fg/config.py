@@ -51,14 +51,14 @@ class ScenarioSpec:
     head_motion: FileSpec | None = None
 
     def __post_init__(self) -> None:
-        if (self.motion == "recorded") != (self.head_motion is not None):
-            raise ValueError("head_motion: a recorded scenario (motion: recorded) needs one, "
-                             "and only it takes one")
         if self.motion is None:
             if self.name not in typing.get_args(Motion):
                 raise ValueError(f"scenario {self.name!r} needs a motion (one of "
                                  f"{', '.join(typing.get_args(Motion))})")
             object.__setattr__(self, "motion", self.name)
+        if (self.motion == "recorded") != (self.head_motion is not None):
+            raise ValueError("head_motion: a recorded scenario (motion: recorded) needs one, "
+                             "and only it takes one")
         for key, most in (("runs", 1000), ("repetitions", 1000), ("users", 100),
                           ("cycles", 1000)):
             if not 1 <= getattr(self, key) <= most:

@@ -5,11 +5,13 @@
 # centre) and the relocalisation rate (0, 0.2, 1 per minute; 0.05 at the centre). Beside
 # smoothed: the same with the noise model fixed, and the oracle handed the true drift and
 # noise. Calibration by the graph for every point (at 16x drift the paper's method refuses
-# its 60 s recording).
+# its 60 s recording), with its built-in noise constants (calibration.noise=model: as the
+# study was measured; "auto" would fit the noise of every point's recordings, ~15 s each).
 #   coloc-fg sweep configs/mismatch.yaml --out results/mismatch
 #   coloc-fg compare results/mismatch --baseline threshold
 base: paper.yaml
-set: ["calibration.method=graph", "calibration.compare=[]", "figures=false",
+set: ["calibration.method=graph", "calibration.noise=model", "calibration.compare=[]",
+      "figures=false",
       "scenarios=[{name: line, repetitions: 5}, {name: patrol, repetitions: 5}, {name: circle, repetitions: 5}, {name: multi_user, users: 2, cycles: 4, runs: 1}]",
       "sharing.compare=[]",
       "strategies=[{name: one_time}, {name: continuous}, {name: threshold, params: {threshold_m: 0.10, compare_raw_body: false}}, {name: smoothed}, {name: smoothed, label: smoothed_fixed, params: {backend_params: {adaptive: false}}}, {name: smoothed, label: smoothed_oracle, params: {oracle: true}}, {name: smoothed, label: smoothed_kf, params: {backend: filterpy_kf}}, {name: smoothed, label: smoothed_kf_oracle, params: {backend: filterpy_kf, oracle: true}}]"]

@@ -28,9 +28,13 @@ through which headset pose each sample is paired with, so it is estimated by an 
 scheme: start from cross-correlation (:func:`coloc_fg.calibration.estimate_clock_offset`, on
 the 3 minutes of most head rotation of a longer recording), then minimise the solved graph's
 error over the offset (a parabola through three offsets around it, from every fourth sample,
-on longer keyframes), and solve there. Jumps are first judged with the initial
-``body_T_eye`` (loosely), then again with the solved one. N users can share one graph
-(:func:`calibrate_users`), and then one clock offset.
+on longer keyframes; on a recording of 90 s or more over the clock's drift too: the clock is
+a line, :class:`~coloc_fg.clock.ClockModel`; :mod:`.clock_search`), and solve there. Jumps
+are first judged with the initial ``body_T_eye`` (loosely), then again with the solved one.
+A known ``body_T_eye`` can be held (only the clock and the alignment estimated: a
+calibration applied to another run). N users can share one graph (:func:`calibrate_users`),
+and then one clock; users that share nothing are solved one by one (the same problem).
+The graph itself (parameters, factors, solving at given clocks) is :mod:`.graph_model`.
 """
 
 from __future__ import annotations
