@@ -11,7 +11,7 @@ from .graph import BatchParams, BatchResult
 from .graph import calibrate_users as calibrate_users_graph
 from .hand_eye import calibrate_pairs
 from .inputs import check_inputs, check_pairs, check_residual
-from .noise import NoiseFit, fit_noise, params_from_summary
+from .noise import NoiseFit, fit_noise, noise_summary, params_from_summary
 from .pairing import estimate_clock_offset, pair_poses
 from .result import CalibrationMethod, CalibrationResult
 
@@ -90,7 +90,7 @@ def calibrate_users(recordings: list[tuple[Trajectory, Trajectory]],
         fit = fit_noise(recordings, [r.clock for r in results],
                         [r.body_T_eye for r in results], params)
         results = solve(fit.params)
-    summary = fit.summary() if fit is not None else NoiseFit(params, (), 0, 0.0).summary()
+    summary = noise_summary(fit.params if fit is not None else params)
     out = []
     for (_, reference), r in zip(recordings, results, strict=True):
         check_pairs(r.pairs, len(reference), reference.name)

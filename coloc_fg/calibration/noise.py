@@ -50,24 +50,29 @@ class NoiseFit:
 
     def summary(self) -> dict[str, float]:
         """The fitted constants as plain numbers (for files and printing)."""
-        p, d = self.params, self.params.drift
-        return {"meas_pos_m": p.meas_pos_m, "meas_rot_deg": p.meas_rot_deg,
-                "headset_pos_m": p.headset_pos_m, "headset_rot_deg": p.headset_rot_deg,
-                "drift_pos_per_sqrt_s_m": d.pos_rw_per_sqrt_s,
-                "drift_pos_per_sqrt_m_m": d.pos_rw_per_sqrt_m,
-                "drift_yaw_per_sqrt_s_deg": d.yaw_rw_per_sqrt_s_deg,
-                "drift_yaw_per_sqrt_m_deg": d.yaw_rw_per_sqrt_m_deg}
+        return noise_summary(self.params)
+
+
+def noise_summary(params: BatchParams) -> dict[str, float]:
+    """The noise constants of ``params`` as plain numbers (what a calibration file holds)."""
+    d = params.drift
+    return {"meas_pos_m": params.meas_pos_m, "meas_rot_deg": params.meas_rot_deg,
+            "headset_pos_m": params.headset_pos_m, "headset_rot_deg": params.headset_rot_deg,
+            "drift_pos_per_sqrt_s_m": d.pos_rw_per_sqrt_s,
+            "drift_pos_per_sqrt_m_m": d.pos_rw_per_sqrt_m,
+            "drift_yaw_per_sqrt_s_deg": d.yaw_rw_per_sqrt_s_deg,
+            "drift_yaw_per_sqrt_m_deg": d.yaw_rw_per_sqrt_m_deg}
 
 
 def params_from_summary(summary: dict[str, float], params: BatchParams) -> BatchParams:
     """``params`` with the noise of a :meth:`NoiseFit.summary` (as a calibration file holds
     it); a name it does not know is an error naming it."""
-    known = set(NoiseFit(params, (), 0, 0.0).summary())
+    known = set(noise_summary(params))
     unknown = sorted(set(summary) - known)
     if unknown:
         raise ValueError(f"noise: unknown key(s) {', '.join(unknown)}; known: "
                          f"{', '.join(sorted(known))}")
-    s = {**NoiseFit(params, (), 0, 0.0).summary(), **summary}
+    s = {**noise_summary(params), **summary}
     drift = dataclasses.replace(
         params.drift, pos_rw_per_sqrt_s=s["drift_pos_per_sqrt_s_m"],
         pos_rw_per_sqrt_m=s["drift_pos_per_sqrt_m_m"],
