@@ -35,7 +35,7 @@ def online_costs(name: str, duration_s: float, last_s: float = 60.0) -> np.ndarr
     user = simulate("patrol", SimConfig(duration_s=duration_s), seed=0).users[0]
     backend = make_backend(name)
     backend.reset(user.truth.body_T_eye)
-    hs, m = user.headset.track_T_eye, user.mocap
+    hs, m = user.headset.track_T_eye, user.reference
     meas = np.flatnonzero(m.measured)
     counts = np.searchsorted(m.arrival_stamps[meas], hs.stamps, side="right")
     costs = []
@@ -90,7 +90,7 @@ def main() -> None:
     kf = online_costs("filterpy_kf", 60.0)
     user = simulate("patrol", SimConfig(duration_s=60.0 * args.batch_minutes), seed=2).users[0]
     t0 = time.perf_counter()
-    res = calibrate_graph(user.headset.track_T_eye, user.mocap.trajectory())
+    res = calibrate_graph(user.headset.track_T_eye, user.reference.trajectory())
     batch_s = time.perf_counter() - t0
     t_err = float(np.linalg.norm((np.linalg.inv(user.truth.body_T_eye) @ res.body_T_eye)[:3, 3]))
     out = {

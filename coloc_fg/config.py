@@ -24,6 +24,7 @@ from .errors import ConfigError
 from .params import build_dataclass, to_plain
 from .recordings import FileSpec, RecordingSpec
 from .sharing import SharingSpec
+from .sim.camera import ArucoModel
 from .sim.headset import HeadsetModel
 from .sim.mocap import MocapModel
 from .sim.network import Network
@@ -167,6 +168,10 @@ class ExperimentConfig:
     strategies: list[StrategySpec] = field(default_factory=_paper_strategies)
     headset: HeadsetModel = field(default_factory=_lab_headset)
     mocap: MocapModel = field(default_factory=MocapModel)
+    #: what measures the users: ``mocap`` (a rigid body on each headset, :attr:`mocap`) or
+    #: ``aruco`` (a camera on each headset seeing printed markers in the room, :attr:`aruco`)
+    reference: Literal["mocap", "aruco"] = "mocap"
+    aruco: ArucoModel = field(default_factory=ArucoModel)
     walk: WalkParams = field(default_factory=_guided_walk)
     calibration: CalibrationSpec = field(default_factory=CalibrationSpec)
     session: SessionSpec = field(default_factory=SessionSpec)
@@ -208,8 +213,22 @@ class ExperimentConfig:
             if self.recordings and getattr(params, "oracle", False):
                 raise ValueError(f"strategies[{i}].params.oracle: recordings have no true "
                                  "drift to hand over; use the oracle on simulated runs only")
+            if self.reference == "aruco" and getattr(params, "oracle", False):
+                raise ValueError(f"strategies[{i}].params.oracle: the oracle hands over the "
+                                 "mocap's true noise; with reference: aruco there is none "
+                                 "(the markers' noise depends on what the camera sees)")
             resolved.append(StrategySpec(s.name, s.label, to_plain(params)))
         object.__setattr__(self, "strategies", resolved)
+        if self.reference == "aruco":  # the layout's dictionary and ids (OpenCV's names)
+            try:
+                self.aruco.layout.build()
+            except ConfigError as exc:
+                raise ValueError(f"aruco.layout: {exc}") from None
+
+    @property
+    def reference_model(self) -> MocapModel | ArucoModel:
+        """The model of the simulated reference (:attr:`reference`)."""
+        return self.aruco if self.reference == "aruco" else self.mocap
 
 
 # --- loading ------------------------------------------------------------------------------

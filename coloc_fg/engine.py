@@ -89,7 +89,14 @@ class DaskEngine(Engine):
         else:
             n = workers or os.cpu_count() or 1
             # one process a core: each with one BLAS thread, or they would fight for cores;
-            # none of the worker defaults that slow cells down (QUIET_WORKERS)
+            # none of the worker defaults that slow cells down (QUIET_WORKERS); a plain Dask
+            # cluster made earlier in this process left Dask's MALLOC_TRIM_THRESHOLD_ in its
+            # environment (the nanny sets its pre-spawn variables in its own process), which
+            # the workers would inherit
+            trim = dask.config.get("distributed.nanny.pre-spawn-environ", {}).get(
+                "MALLOC_TRIM_THRESHOLD_")
+            if trim is not None and os.environ.get("MALLOC_TRIM_THRESHOLD_") == str(trim):
+                del os.environ["MALLOC_TRIM_THRESHOLD_"]
             with dask.config.set(QUIET_WORKERS):
                 self.cluster = LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                                             dashboard_address=":0",

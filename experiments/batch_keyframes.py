@@ -35,7 +35,7 @@ def main() -> None:
         params = BatchParams(keyframe_s=keyframe_s)
         t_err, r_err, off = [], [], []
         for user in users:
-            res = calibrate_graph(user.headset.track_T_eye, user.mocap.trajectory("capture"),
+            res = calibrate_graph(user.headset.track_T_eye, user.reference.trajectory("capture"),
                                   params=params)
             t, r = offset_error(res.body_T_eye, user.truth.body_T_eye)
             t_err.append(t)

@@ -52,7 +52,7 @@ def recording(tmp_path_factory):
     cfg = SimConfig(repetitions=1, headset=HeadsetModel(reloc_per_min=0.0))
     user = simulate("patrol", cfg, seed=3).users[0]
     write_trajectory(folder / "headset.tum", user.headset.track_T_eye, "tum")
-    m = user.mocap
+    m = user.reference
     poses = np.where(m.measured[:, None, None], m.world_T_body, np.eye(4))
     pos, quat = to_pos_quat_xyzw(poses)
     table = np.column_stack([m.capture_stamps, m.arrival_stamps, pos, quat,
@@ -91,8 +91,8 @@ def test_an_unknown_plug_in_name_lists_the_installed_ones(installed, recording, 
     proc = _run(installed, "run", str(recording / "plugins.yaml"), "--out",
                 str(tmp_path / "x"), "--set", "recordings.0.reference.kind=nope")
     assert proc.returncode == 2
-    assert "recordings[0].reference.kind: unknown reference kind 'nope'; known: mocap, " \
-           "scored_csv" in proc.stderr
+    assert "recordings[0].reference.kind: unknown reference kind 'nope'; known: " \
+           "aruco_frames, mocap, scored_csv" in proc.stderr
     proc = _run(installed, "run", str(recording / "plugins.yaml"), "--out",
                 str(tmp_path / "x"), "--set", "strategies.1.params.backend=nope")
     assert proc.returncode == 2

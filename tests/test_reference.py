@@ -55,7 +55,7 @@ def user():
 
 
 def test_a_new_reference_kind_runs_through_the_session(user):
-    m: MocapStream = user.mocap
+    m: MocapStream = user.reference
     sparse = Sparse("body", m.capture_stamps, m.arrival_stamps, m.world_T_body, m.measured, 5)
     seen = Seen()
     res = run_session(user.headset.track_T_eye, user.headset.tracked, sparse, seen,
@@ -67,7 +67,7 @@ def test_a_new_reference_kind_runs_through_the_session(user):
 
 
 def test_samples_trajectory_and_arrival(user):
-    m = user.mocap
+    m = user.reference
     samples = m.samples(user.truth.body_T_eye)
     assert len(samples) == m.measured.sum()
     np.testing.assert_allclose(samples.world_T_eye, m.world_T_body[m.measured]

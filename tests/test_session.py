@@ -19,7 +19,7 @@ def _user(**mocap):
 def _run(user, tracked=None, mocap=None, **kw):
     return run_session(user.headset.track_T_eye,
                        user.headset.tracked if tracked is None else tracked,
-                       user.mocap if mocap is None else mocap, make_strategy("one_time"),
+                       user.reference if mocap is None else mocap, make_strategy("one_time"),
                        kw.pop("body_T_eye", user.truth.body_T_eye), **kw)
 
 
@@ -28,7 +28,7 @@ def test_start_waits_for_live_mocap_then_calibrates_and_tracks():
     res = _run(user)
     seq = [(e.source, e.target) for e in res.events]
     assert seq[:2] == [(State.START, State.CALIBRATE), (State.CALIBRATE, State.TRACK)]
-    first_real = user.mocap.arrival_stamps[user.mocap.measured][0]
+    first_real = user.reference.arrival_stamps[user.reference.measured][0]
     assert res.events[0].t == pytest.approx(first_real, abs=0.011)
     assert res.events[0].t > 2.0  # placeholders do not count
     assert np.all(res.states[res.track_T_eye.stamps < 2.0] == State.START)
@@ -51,7 +51,7 @@ def test_headset_loss_longer_than_the_timeout_goes_to_error_and_back():
 
 def test_mocap_loss_goes_to_error_and_recovery_realigns():
     user = _user()
-    m = user.mocap
+    m = user.reference
     valid = m.valid.copy()
     valid[(m.capture_stamps >= 15.0) & (m.capture_stamps < 16.5)] = False
     poses = m.world_T_body.copy()
@@ -81,7 +81,7 @@ def test_in_session_calibration():
 
 def test_every_transition_is_recorded_with_time():
     user = simulate("line", SimConfig(repetitions=2), seed=1).users[0]
-    res = run_session(user.headset.track_T_eye, user.headset.tracked, user.mocap,
+    res = run_session(user.headset.track_T_eye, user.headset.tracked, user.reference,
                       make_strategy("threshold", {"threshold_m": 0.03}), user.truth.body_T_eye)
     for e in res.events:
         assert isinstance(e.source, State) and isinstance(e.target, State)

@@ -128,7 +128,7 @@ def test_a_failing_point_is_recorded_and_resume_reruns_it(tmp_path):
     good, bad = tmp_path / "good.tum", tmp_path / "bad.tum"
     write_trajectory(good, user.headset.track_T_eye, "tum")
     bad.write_text(good.read_text().replace("\n", "\nnot a pose\n", 3000)[:-1])
-    write_trajectory(tmp_path / "mocap.tum", user.mocap.trajectory(), "tum")
+    write_trajectory(tmp_path / "mocap.tum", user.reference.trajectory(), "tum")
     base = tmp_path / "rec.yaml"
     base.write_text(yaml.safe_dump({
         "scenarios": [], "figures": False, "strategies": [{"name": "one_time"}],
@@ -157,9 +157,12 @@ def test_a_failing_point_is_recorded_and_resume_reruns_it(tmp_path):
 @pytest.mark.parametrize("path", sorted((ROOT / "configs" / "sweeps").glob("*.yaml")),
                          ids=lambda p: p.stem)
 def test_the_example_sweeps_load(path):
+    """Ten seeds, so that compare can find a difference; mocap against markers
+    (reference.yaml) the three of configs/aruco.yaml, the README's table of means."""
     sweep = load_sweep(path)
-    assert len(sweep.points) >= 3 and sweep.keys
-    assert all(p.config.seeds == list(range(10)) for p in sweep.points)
+    assert len(sweep.points) >= 2 and sweep.keys
+    seeds = [0, 1, 2] if path.stem == "reference" else list(range(10))
+    assert all(p.config.seeds == seeds for p in sweep.points)
 
 
 def test_the_mismatch_study_moves_one_thing_at_a_time():

@@ -1,7 +1,7 @@
 """The ``coloc-fg`` command: one module per group of subcommands (:mod:`.experiments`:
 ``run``, ``sweep``, ``compare``; :mod:`.trajectories`: ``eval``, ``calibrate``;
 :mod:`.simulation`: ``simulate``, ``replay``; :mod:`.view`: ``view``; :mod:`.remote`:
-``remote``).
+``remote``; :mod:`.aruco`: ``aruco detect|calibrate-camera|print``).
 
 Every :class:`~coloc_fg.errors.ColocError` is printed as one line ``coloc-fg: error: ...`` on
 stderr with exit status 2 (as argparse does for bad arguments); no traceback. SIGTERM and
@@ -17,7 +17,7 @@ from collections.abc import Sequence
 
 from ..errors import ColocError
 from ..version import __version__
-from . import experiments, remote, signals, simulation, trajectories, view
+from . import aruco, experiments, remote, signals, simulation, trajectories, view
 from .signals import Interrupted
 
 
@@ -33,6 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
     simulation.add_commands(sub)
     view.add_commands(sub)
     remote.add_commands(sub)
+    aruco.add_commands(sub)
     return parser
 
 

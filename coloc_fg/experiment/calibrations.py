@@ -32,7 +32,8 @@ Calibration = tuple[FloatArray, ClockModel]  #: body_T_eye and the clock a sessi
 def _recordings(cfg: ExperimentConfig, sc: Scenario, seed: int, run: int) -> list[SimUser]:
     """Each user's 60 s calibration recording: the same rigid body, a separate session."""
     cal_cfg = SimConfig(rate_hz=cfg.rate_hz, duration_s=cfg.calibration.duration_s,
-                        walk=cfg.walk, headset=cfg.headset, mocap=cfg.mocap)
+                        walk=cfg.walk, headset=cfg.headset, mocap=cfg.mocap,
+                        reference=cfg.reference, aruco=cfg.aruco)
     return [simulate(CALIBRATION, cal_cfg, seed=seed, run=1000 * run + i + 1,
                      body_T_eye=[user.truth.body_T_eye]).users[0]
             for i, user in enumerate(sc.users)]
@@ -40,9 +41,12 @@ def _recordings(cfg: ExperimentConfig, sc: Scenario, seed: int, run: int) -> lis
 
 def noise_source(cfg: ExperimentConfig, recorded: bool) -> str:
     """Where the graph's noise comes from (``calibration.noise``; ``auto``: ``data`` for
-    recordings and for simulations whose noise and drift are not the graph's constants)."""
+    recordings, for markers, and for simulations whose noise and drift are not the graph's
+    constants)."""
     if cfg.calibration.noise != "auto":
         return cfg.calibration.noise
+    if cfg.reference != "mocap":
+        return "data"  # the constants are the mocap's
     p = BatchParams()
     truth = (cfg.mocap.noise_pos_m, cfg.mocap.noise_rot_deg, cfg.headset.noise_pos_m,
              cfg.headset.noise_rot_deg, cfg.headset.drift)
@@ -57,12 +61,12 @@ def _calibrate_all(cfg: ExperimentConfig, recordings: list[SimUser],
     joint = None
     if CalibrationMethod.GRAPH in methods and len(recordings) > 1 \
             and cfg.calibration.shared_clock_offset:
-        joint = calibrate_users([(r.headset.track_T_eye, r.mocap.trajectory("capture"))
+        joint = calibrate_users([(r.headset.track_T_eye, r.reference.trajectory("capture"))
                                  for r in recordings], shared_clock_offset=True,
                                 tracked=[r.headset.tracked for r in recordings], noise=noise)
     out = []
     for i, rec in enumerate(recordings):
-        headset, reference = rec.headset.track_T_eye, rec.mocap.trajectory("capture")
+        headset, reference = rec.headset.track_T_eye, rec.reference.trajectory("capture")
         tracked = rec.headset.tracked
         check_inputs(headset, reference, tracked)  # before the clock offset is estimated
         offset = (estimate_clock_offset(headset, reference)
@@ -108,7 +112,7 @@ def calibrate_run(cfg: ExperimentConfig, spec: ScenarioSpec, sc: Scenario, seed:
     methods = list(dict.fromkeys(
         [*cfg.calibration.compare,
          *([chosen_method] if chosen_method != "truth" else [])]))
-    truth_clock = cfg.mocap.clock
+    truth_clock = cfg.reference_model.clock
     if not methods:
         return [(u.truth.body_T_eye, truth_clock) for u in sc.users], []
     rows = []

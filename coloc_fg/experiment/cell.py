@@ -107,7 +107,8 @@ def sim_config(cfg: ExperimentConfig, spec: ScenarioSpec) -> SimConfig:
     return SimConfig(rate_hz=cfg.rate_hz, repetitions=spec.repetitions,
                      n_users=spec.users if multi else 1, cycles=spec.cycles,
                      duration_s=spec.duration_s, walk=cfg.walk, headset=cfg.headset,
-                     mocap=cfg.mocap, head_motion=head)
+                     mocap=cfg.mocap, reference=cfg.reference, aruco=cfg.aruco,
+                     head_motion=head)
 
 
 def run_simulated(cell: Cell) -> CellResult:
@@ -117,7 +118,7 @@ def run_simulated(cell: Cell) -> CellResult:
                   run=cell.run)
     calibrations, cal_rows = calibrate_run(cfg, spec, sc, cell.seed, cell.run, run_id)
     rows: list[Row] = []
-    users = [_user_run(user, cfg.mocap.clock) for user in sc.users]
+    users = [_user_run(user, cfg.reference_model.clock) for user in sc.users]
     links = receive_links(simulate_links(sc.stamps, len(sc.users), cfg.network,
                                          cfg.sharing.ping_hz, [cell.seed, cell.run, 7]),
                           cfg.sharing) if len(sc.users) > 1 else {}
@@ -127,7 +128,7 @@ def run_simulated(cell: Cell) -> CellResult:
         for i, user in enumerate(sc.users):
             strategy = make_strategy(sspec.name, params, f"strategies[{k}].params")
             body_T_eye, clock_offset = calibrations[i]
-            res = run_session(user.headset.track_T_eye, user.headset.tracked, user.mocap,
+            res = run_session(user.headset.track_T_eye, user.headset.tracked, user.reference,
                               strategy, body_T_eye, clock_offset,
                               cfg.session.loss_timeout_s)
             per_user.append(res)
@@ -169,7 +170,7 @@ def _user_run(user: SimUser, clock: ClockModel) -> UserRun:
     truth = user.truth
     return UserRun(user.name, truth.world_T_eye, {"left_hand": truth.world_T_lhand,
                                                   "right_hand": truth.world_T_rhand},
-                   user.mocap, clock, user.headset.recovery_stamps)
+                   user.reference, clock, user.headset.recovery_stamps)
 
 
 def _read(spec: FileSpec) -> Trajectory:

@@ -20,8 +20,8 @@ class Shown:
 
 
 SHOWN = (
-    Shown("ate_rmse_paper", "ATE RMSE vs mocap as received (the paper's measure)", 100, "cm",
-          "{:.2f}"),
+    Shown("ate_rmse_paper", "ATE RMSE vs the reference as received (the paper's measure)", 100,
+          "cm", "{:.2f}"),
     Shown("ate_rmse", "ATE RMSE vs ground truth (co-location error)", 100, "cm", "{:.2f}"),
     Shown("jumps", "visible jumps (per-frame steps above threshold)", 1, "count", "{:.0f}"),
     Shown("max_step_translation", "largest per-frame correction step", 100, "cm", "{:.1f}"),

@@ -12,7 +12,8 @@ Third-party formats register under the entry-point group ``coloc_fg.readers`` (a
 Recorded references are read by *reference kinds* (:data:`references`, entry-point group
 ``coloc_fg.references``): functions ``read(path, **options) ->``
 :class:`~coloc_fg.reference.ReferenceStream`, stamps as recorded on the reference's clock.
-``mocap`` is built in (:func:`coloc_fg.io.references.read_mocap`).
+``mocap`` (:func:`coloc_fg.io.references.read_mocap`) and ``aruco_frames`` (a camera's
+frames of printed markers, :func:`coloc_fg.aruco.frames.read_aruco_frames`) are built in.
 """
 
 from __future__ import annotations
@@ -56,6 +57,7 @@ for _name, _path in {
 writers.add_path("tum", "coloc_fg.io.tum:write_tum")
 references: Registry[ReferenceReader] = Registry("reference kind", "coloc_fg.references")
 references.add_path("mocap", "coloc_fg.io.references:read_mocap")
+references.add_path("aruco_frames", "coloc_fg.aruco.frames:read_aruco_frames")
 writers.add_path("biglog", "coloc_fg.io.biglog:write_biglog_trajectory")
 
 

@@ -26,6 +26,7 @@ from ..clock import ClockModel
 from ..errors import ConfigError
 from ..mocap import PLACEHOLDER_POSE, MocapStream
 from ..trajectory import Trajectory
+from .capture import arrival_times, capture_times
 
 FloatArray = geo.FloatArray
 
@@ -122,10 +123,8 @@ def simulate_mocap(
     ``world_T_eye`` is the eye's truth: a trajectory (interpolated at the capture times) or a
     function from capture times to poses (the simulator's own motion model).
     """
-    phase = rng.uniform(0, 1.0 / model.rate_hz)
-    t0, t1 = stamps[0], stamps[-1]
-    capture = t0 + phase + np.arange(int(np.floor((t1 - t0 - phase) * model.rate_hz)) + 1) \
-        / model.rate_hz
+    t0 = stamps[0]
+    capture = capture_times(t0, stamps[-1], model.rate_hz, rng)
     n = len(capture)
     eye = (world_T_eye.interpolate(capture).poses if isinstance(world_T_eye, Trajectory)
            else world_T_eye(capture))
@@ -149,7 +148,6 @@ def simulate_mocap(
     valid |= placeholder  # the placeholder always arrives
     outlier &= valid & ~placeholder
     poses[~valid] = np.nan
-    latency = rng.normal(model.latency_ms, model.latency_jitter_ms, n) / 1000.0
-    arrival = np.maximum.accumulate(capture + np.maximum(latency, 0.0))
+    arrival = arrival_times(capture, model.latency_ms, model.latency_jitter_ms, rng)
     return MocapStream(body, capture + model.clock.offset_at(capture), arrival, poses, valid,
                        placeholder, outlier)

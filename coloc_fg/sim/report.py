@@ -36,10 +36,10 @@ def simulate_protocol_report(
             tracked = user.headset.tracked
             slam = user.headset.track_T_eye[tracked]
             body_truth = truth.interpolate(cfg.mocap.clock.to_headset(
-                user.mocap.trajectory().stamps))
-            body_meas = user.mocap.trajectory().compose(user.truth.body_T_eye, child="eye")
+                user.reference.trajectory().stamps))
+            body_meas = user.reference.trajectory().compose(user.truth.body_T_eye, child="eye")
             mocap_err = np.linalg.norm(body_meas.positions - body_truth.positions, axis=1)
-            lat = estimate_latency(user.headset.track_T_eye, user.mocap.trajectory("arrival"))
+            lat = estimate_latency(user.headset.track_T_eye, user.reference.trajectory("arrival"))
             rows.append({
                 "scenario": name,
                 "user": user.name,
@@ -51,11 +51,11 @@ def simulate_protocol_report(
                     user.headset.yaw_drift_rad[-1])),
                 "relocalisations": int(len(user.headset.recovery_stamps)),
                 "mocap_median_error_m": float(np.median(mocap_err)),
-                "mocap_outliers": int(user.mocap.outlier.sum()),
-                "mocap_lost_fraction": float(1.0 - user.mocap.valid.mean()),
+                "mocap_outliers": int(user.reference.outlier.sum()),
+                "mocap_lost_fraction": float(1.0 - user.reference.valid.mean()),
                 "latency_true_ms": float(1000 * np.mean(
-                    user.mocap.arrival_stamps
-                    - cfg.mocap.clock.to_headset(user.mocap.capture_stamps))),
+                    user.reference.arrival_stamps
+                    - cfg.mocap.clock.to_headset(user.reference.capture_stamps))),
                 "latency_estimate_ms": lat.latency_ms,
                 "latency_frames": lat.lag_frames,
                 "fistbumps": int(len(sc.fistbump_stamps)),

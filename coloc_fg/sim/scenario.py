@@ -15,14 +15,16 @@ import math
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 
 from .. import geometry as geo
 from ..errors import ConfigError
-from ..mocap import MocapStream
+from ..reference import ReferenceStream
 from ..trajectory import Trajectory
 from . import paths as pa
+from .camera import ArucoModel, simulate_aruco
 from .headset import HeadsetModel, HeadsetRecording, simulate_headset
 from .mocap import MocapModel, simulate_mocap
 from .motion import head_and_hands, recorded_head
@@ -52,6 +54,10 @@ class SimConfig:
     walk: WalkParams = field(default_factory=WalkParams)
     headset: HeadsetModel = field(default_factory=HeadsetModel)
     mocap: MocapModel = field(default_factory=MocapModel)
+    #: what measures the users: ``mocap`` (a rigid body on the headset) or ``aruco`` (a
+    #: camera on the headset seeing markers in the room, :attr:`aruco`)
+    reference: Literal["mocap", "aruco"] = "mocap"
+    aruco: ArucoModel = field(default_factory=ArucoModel)
     #: ``recorded``: the head's motion (``world_T_head``, internal axes, taken as the eye),
     #: played from its start, centred in the room at the user's eye height
     head_motion: Trajectory | None = None
@@ -65,6 +71,9 @@ class SimConfig:
                               "n_users in 1-100")
         if self.duration_s is not None and not self.duration_s > 0:
             raise ConfigError(f"SimConfig.duration_s must be > 0, got {self.duration_s}")
+        if self.reference not in ("mocap", "aruco"):
+            raise ConfigError(f"SimConfig.reference must be 'mocap' or 'aruco', got "
+                              f"{self.reference!r}")
 
 
 @dataclass(frozen=True)
@@ -74,7 +83,9 @@ class UserTruth:
     world_T_eye: Trajectory
     world_T_lhand: Trajectory
     world_T_rhand: Trajectory
-    body_T_eye: FloatArray  #: the mocap rigid body's fixed offset to the eye centre
+    #: the reference body's fixed offset to the eye centre (the mocap rigid body's, or the
+    #: headset camera's ``camera_T_eye``)
+    body_T_eye: FloatArray
     eye_height_m: float
 
 
@@ -83,7 +94,7 @@ class SimUser:
     name: str
     truth: UserTruth
     headset: HeadsetRecording
-    mocap: MocapStream
+    reference: ReferenceStream  #: the mocap's or the markers' (SimConfig.reference)
 
 
 @dataclass(frozen=True)
@@ -180,6 +191,7 @@ def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 
     stamps = np.arange(int(round(duration * cfg.rate_hz)) + 1) / cfg.rate_hz
     fist = np.array([b for b in bumps if b <= stamps[-1]])
 
+    layout = cfg.aruco.layout.build() if cfg.reference == "aruco" else None
     walk = cfg.walk
     if name == CALIBRATION:
         walk = WalkParams(**{**walk.__dict__, **CALIBRATION_LOOK})
@@ -199,7 +211,8 @@ def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 
                 contact = np.tile(np.r_[0.04 * direction, 1.25], (len(stamps), 1))
             body = head_and_hands(planar, height, walk, rng, contact)
         world_T_eye = Trajectory.adopt(stamps, body.world_T_eye, "world", "eye")
-        drawn = cfg.mocap.draw_offset(person)
+        model = cfg.aruco if cfg.reference == "aruco" else cfg.mocap
+        drawn = model.draw_offset(person)
         offset = drawn if body_T_eye is None else np.asarray(body_T_eye[i], dtype=float)
         truth = UserTruth(
             world_T_eye=world_T_eye,
@@ -210,9 +223,13 @@ def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 
         )
         headset = simulate_headset(stamps, body.world_T_eye, body.world_T_lhand,
                                    body.world_T_rhand, cfg.headset, rng)
-        mocap = simulate_mocap(stamps, body.eye_at, offset, cfg.mocap, rng,
-                               body=f"user{i + 1}")
-        return SimUser(f"user{i + 1}", truth, headset, mocap)
+        if cfg.reference == "aruco":
+            reference = simulate_aruco(stamps, body.eye_at, offset, cfg.aruco, rng,
+                                       body=f"user{i + 1}_camera", layout=layout)
+        else:
+            reference = simulate_mocap(stamps, body.eye_at, offset, cfg.mocap, rng,
+                                       body=f"user{i + 1}")
+        return SimUser(f"user{i + 1}", truth, headset, reference)
 
     # every user draws from a generator of its own, so they can be made in parallel: numpy
     # releases the GIL on large arrays, and the result does not depend on the order

@@ -40,7 +40,7 @@ def test_a_backend_given_the_drift_tracks_as_well_as_without_any(name):
         user = simulate("patrol", cfg, seed=4).users[0]
         backend = make_backend(name, {"adaptive": False})
         backend.reset(user.truth.body_T_eye, told)
-        hs, m = user.headset, user.mocap
+        hs, m = user.headset, user.reference
         meas = np.flatnonzero(m.measured)
         counts = np.searchsorted(m.arrival_stamps[meas], hs.track_T_eye.stamps, side="right")
         errs, prev = [], 0

@@ -20,7 +20,7 @@ QUIET_MOCAP = dict(noise_pos_m=0.0, noise_rot_deg=0.0, outlier_rate=0.0, dropout
 def _replay(backend: Backend, user, stride: int = 1):
     """Feed a backend frame by frame with the samples that have arrived; return per-frame
     estimates (NaN before the first)."""
-    hs, m = user.headset, user.mocap
+    hs, m = user.headset, user.reference
     backend.reset(user.truth.body_T_eye, 0.0)
     meas = np.flatnonzero(m.measured)
     arr = m.arrival_stamps[meas]
@@ -93,12 +93,12 @@ def test_with_default_noise_within_stated_tolerance(name):
 @pytest.mark.parametrize("name", BACKENDS)
 def test_marker_swaps_are_rejected(name):
     user = _sim(headset={"reloc_per_min": 0.0}, mocap={"outlier_rate": 0.01})
-    assert user.mocap.outlier.sum() > 50
+    assert user.reference.outlier.sum() > 50
     backend = make_backend(name)
     pos, _ = _errors(_replay(backend, user), user)
     # 1 % of samples are swaps of ~5 cm / 15 degrees: the estimate stays within ~noise
     assert np.sqrt(np.mean(pos**2)) < 0.003 and np.max(pos) < 0.015
-    assert backend.status().rejected >= 0.5 * user.mocap.outlier.sum()
+    assert backend.status().rejected >= 0.5 * user.reference.outlier.sum()
     assert backend.status().jumps == ()
 
 
@@ -147,7 +147,7 @@ def _calibrated(name: str, user, drift: DriftModel):
     knowing neither (identity, 0): online backends with ``self_calibrate``, the batch graph
     on the whole recording."""
     if name == "graph":
-        res = calibrate_graph(user.headset.track_T_eye, user.mocap.trajectory(), drift=drift)
+        res = calibrate_graph(user.headset.track_T_eye, user.reference.trajectory(), drift=drift)
         truth = user.headset.world_T_track.interpolate(res.world_T_track.stamps).poses
         est = res.world_T_track.poses
         pos = np.linalg.norm(est[:, :3, 3] - truth[:, :3, 3], axis=1)

@@ -30,7 +30,7 @@ def test_offset_and_drift_of_a_long_recording(noisy):
     mocap = dataclasses.replace(MocapModel() if noisy else EXACT, clock_offset_s=0.137,
                                 clock_drift_ppm=40.0)
     user = _recording(mocap, 150.0, seed=3, headset=HeadsetModel() if noisy else QUIET)
-    res = calibrate_graph(user.headset.track_T_eye, user.mocap.trajectory())
+    res = calibrate_graph(user.headset.track_T_eye, user.reference.trajectory())
     truth = mocap.clock
     tol_offset, tol_drift = (0.0005, 6.0) if noisy else (0.0002, 3.0)
     assert res.clock.offset_s == pytest.approx(truth.offset_at(res.clock.epoch_s),
@@ -43,7 +43,7 @@ def test_offset_and_drift_of_a_long_recording(noisy):
 def test_short_recordings_keep_a_constant_offset():
     """Under ``drift_min_span_s`` (90 s) the drift is not estimated: 0, its variance inf."""
     user = _recording(dataclasses.replace(EXACT, clock_offset_s=0.05), 40.0, seed=1)
-    res = calibrate_graph(user.headset.track_T_eye, user.mocap.trajectory())
+    res = calibrate_graph(user.headset.track_T_eye, user.reference.trajectory())
     assert res.clock.drift_ppm == 0.0 and res.clock_cov[1, 1] == np.inf
     assert res.clock_offset_s == pytest.approx(0.05, abs=0.0005)
 
@@ -55,13 +55,13 @@ def test_a_calibration_applied_to_another_run_finds_that_runs_clock():
     truth, default noise), and body_T_eye is not changed."""
     cal_user = _recording(dataclasses.replace(MocapModel(), clock_offset_s=0.137), 60.0, 4,
                           HeadsetModel())
-    cal = calibrate(cal_user.headset.track_T_eye, cal_user.mocap.trajectory(), "graph")
+    cal = calibrate(cal_user.headset.track_T_eye, cal_user.reference.trajectory(), "graph")
     cfg = SimConfig(duration_s=60.0, mocap=dataclasses.replace(MocapModel(),
                                                                clock_offset_s=0.130))
     run = simulate("calibration", cfg, seed=5, body_T_eye=[cal_user.truth.body_T_eye],
                    run=7).users[0]
-    res = reestimate_clock(cal, run.headset.track_T_eye, run.mocap.trajectory())
-    own = calibrate(run.headset.track_T_eye, run.mocap.trajectory(), "graph")
+    res = reestimate_clock(cal, run.headset.track_T_eye, run.reference.trajectory())
+    own = calibrate(run.headset.track_T_eye, run.reference.trajectory(), "graph")
     assert res.clock_offset_s == pytest.approx(own.clock_offset_s, abs=0.0001)
     assert res.clock_offset_s == pytest.approx(0.130, abs=0.001)
     np.testing.assert_allclose(res.body_T_eye, cal.body_T_eye, atol=1e-6)
@@ -75,7 +75,7 @@ def test_in_session_pair_calibration_takes_a_clock_model():
     still = dataclasses.replace(QUIET, pos_rw_per_sqrt_s=0.0, pos_rw_per_sqrt_m=0.0,
                                 yaw_rw_per_sqrt_s_deg=0.0, yaw_rw_per_sqrt_m_deg=0.0)
     user = _recording(mocap, 60.0, seed=2, headset=still)
-    headset, reference = user.headset.track_T_eye, user.mocap.trajectory()
+    headset, reference = user.headset.track_T_eye, user.reference.trajectory()
     res = calibrate(headset, reference, "tsai", clock_offset_s=ClockModel(0.02, 100.0, 0.0))
     assert res.clock_drift_ppm == 100.0 and res.clock_epoch_s == 0.0
     constant = calibrate(headset, reference, "tsai", clock_offset_s=0.02)

@@ -35,7 +35,7 @@ def test_nees_of_body_T_eye_in_its_band():
     pose = []
     for seed in range(8):
         user = simulate("calibration", cfg, seed=seed).users[0]
-        res = calibrate(user.headset.track_T_eye, user.mocap.trajectory(), "graph",
+        res = calibrate(user.headset.track_T_eye, user.reference.trajectory(), "graph",
                         tracked=user.headset.tracked)
         pose.append(_nees(res, user.truth.body_T_eye, 0.137)[0])
     assert _band(pose, 6)
@@ -51,7 +51,7 @@ def test_nees_on_the_paper_configs_calibration_recordings():
         for seed in cfg.seeds:
             sc = simulate(spec.motion, sim_config(cfg, spec), seed=seed)
             for user, rec in zip(sc.users, _recordings(cfg, sc, seed, 0), strict=True):
-                res = calibrate(rec.headset.track_T_eye, rec.mocap.trajectory("capture"),
+                res = calibrate(rec.headset.track_T_eye, rec.reference.trajectory("capture"),
                                 "graph", tracked=rec.headset.tracked)
                 p, c = _nees(res, user.truth.body_T_eye, 0.0)
                 pose.append(p)

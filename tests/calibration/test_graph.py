@@ -21,7 +21,7 @@ def test_noise_free_with_drift():
     Not exact: within a keyframe (0.05 s) the alignment still moves, which the keyframe's
     one state cannot follow; stated tolerance 1 mm, 0.01 degrees."""
     user = simulate("calibration", NOISE_FREE, seed=2).users[0]
-    res = calibrate_graph(user.headset.track_T_eye, user.mocap.trajectory(), 0.0)
+    res = calibrate_graph(user.headset.track_T_eye, user.reference.trajectory(), 0.0)
     t_err, r_err = offset_error(res.body_T_eye, user.truth.body_T_eye)
     assert t_err < 1e-3 and r_err < 1e-2
     # the chain follows the drift to the keyframe's resolution
@@ -37,7 +37,7 @@ def test_with_default_noise_and_a_clock_offset(seed):
     recordings."""
     cfg = SimConfig(duration_s=60.0, mocap=MocapModel(clock_offset_s=0.137))
     user = simulate("calibration", cfg, seed=seed).users[0]
-    res = calibrate_graph(user.headset.track_T_eye, user.mocap.trajectory())
+    res = calibrate_graph(user.headset.track_T_eye, user.reference.trajectory())
     t_err, r_err = offset_error(res.body_T_eye, user.truth.body_T_eye)
     assert t_err < 0.0015 and r_err < 0.05
     assert res.clock_offset_s == pytest.approx(0.137, abs=0.001)
@@ -45,7 +45,7 @@ def test_with_default_noise_and_a_clock_offset(seed):
     sd = np.sqrt(np.trace(res.body_T_eye_cov[3:, 3:]))
     assert 0.0001 < sd < 0.002 and t_err < 3 * sd
     assert res.segments >= 1 + (len(user.headset.recovery_stamps) > 0)
-    opencv = [calibrate(user.headset.track_T_eye, user.mocap.trajectory(), m,
+    opencv = [calibrate(user.headset.track_T_eye, user.reference.trajectory(), m,
                         clock_offset_s=res.clock_offset_s).errors(user.truth.body_T_eye)[0]
               for m in ("shah", "li", "tsai", "park", "horaud", "andreff", "daniilidis")]
     assert t_err < min(opencv)
@@ -53,7 +53,7 @@ def test_with_default_noise_and_a_clock_offset(seed):
 
 def test_graph_is_a_calibration_method():
     user = simulate("calibration", SimConfig(duration_s=30.0), seed=5).users[0]
-    res = calibrate(user.headset.track_T_eye, user.mocap.trajectory(), "graph")
+    res = calibrate(user.headset.track_T_eye, user.reference.trajectory(), "graph")
     assert res.method == "graph" and res.pairs > 2000
     assert res.errors(user.truth.body_T_eye)[0] < 0.003
 
@@ -64,7 +64,7 @@ def test_n_users_in_one_graph():
     estimated from all three, within 0.5 ms, and every body_T_eye within 1.5 mm."""
     cfg = SimConfig(duration_s=30.0, mocap=MocapModel(clock_offset_s=0.137))
     users = [simulate("calibration", cfg, seed=s).users[0] for s in (1, 2, 3)]
-    recordings = [(u.headset.track_T_eye, u.mocap.trajectory()) for u in users]
+    recordings = [(u.headset.track_T_eye, u.reference.trajectory()) for u in users]
     joint = calibrate_users(recordings)
     for rec, res in zip(recordings, joint, strict=True):
         alone = calibrate_graph(*rec)

@@ -25,7 +25,7 @@ def user():
 def test_too_few_reference_samples_say_how_many(user, method, n):
     with pytest.raises(CalibrationError, match=f"has {n} measured samples; a calibration "
                        "needs at least 100"):
-        calibrate(user.headset.track_T_eye, user.mocap.trajectory()[:n], method)
+        calibrate(user.headset.track_T_eye, user.reference.trajectory()[:n], method)
 
 
 def test_latency_with_too_few_samples_says_how_many():
@@ -45,12 +45,12 @@ def test_a_headset_lost_for_good_is_refused():
     for method in ("paper", "graph"):
         with pytest.raises(CalibrationError, match=r"8\.\d % of the headset's frames are "
                            r"not frozen \(tracked\); a calibration needs 50 %"):
-            calibrate(user.headset.track_T_eye, user.mocap.trajectory(), method)
+            calibrate(user.headset.track_T_eye, user.reference.trajectory(), method)
         with pytest.raises(CalibrationError, match=r"are tracked; a calibration needs 50 %"):
-            calibrate(user.headset.track_T_eye, user.mocap.trajectory(), method,
+            calibrate(user.headset.track_T_eye, user.reference.trajectory(), method,
                       tracked=user.headset.tracked)
     with pytest.raises(CalibrationError, match="frames are tracked"):
-        calibrate_users([(user.headset.track_T_eye, user.mocap.trajectory())],
+        calibrate_users([(user.headset.track_T_eye, user.reference.trajectory())],
                         tracked=[user.headset.tracked])
 
 
@@ -59,7 +59,7 @@ def test_a_partly_lost_headset_is_warned_of(user):
     tracked[: int(0.2 * len(tracked))] = False
     with pytest.warns(CalibrationWarning, match=r"80\.0 % of the headset's frames are tracked;"
                       " a calibration is doubtful below 90 %"):
-        calibrate(user.headset.track_T_eye, user.mocap.trajectory(), "paper", tracked=tracked)
+        calibrate(user.headset.track_T_eye, user.reference.trajectory(), "paper", tracked=tracked)
 
 
 def test_rotation_about_one_axis_only_is_refused():
@@ -83,7 +83,7 @@ def test_a_residual_no_noise_explains_is_refused(user, scenario):
     other = simulate(scenario, SimConfig(duration_s=30.0), seed=9).users[0]
     with pytest.raises(CalibrationError, match=r"misses the reference by \d+\.\d mm RMS; "
                        "more than 50 mm"):
-        calibrate(user.headset.track_T_eye, other.mocap.trajectory(), "paper",
+        calibrate(user.headset.track_T_eye, other.reference.trajectory(), "paper",
                   clock_offset_s=0.0)
 
 

@@ -31,7 +31,7 @@ def noisy():
 
 @pytest.mark.parametrize("method", list(CalibrationMethod))
 def test_noise_free_recovery_is_exact(clean, method):
-    res = calibrate(clean.headset.track_T_eye, clean.mocap.trajectory(), method,
+    res = calibrate(clean.headset.track_T_eye, clean.reference.trajectory(), method,
                     clock_offset_s=0.0)
     t_err, r_err = res.errors(clean.truth.body_T_eye)
     # the mocap truth at its capture instants comes from the motion model itself, while the
@@ -50,7 +50,7 @@ TOLERANCE = {"paper": (0.003, 0.1), "shah": (0.01, 0.5), "li": (0.04, 0.5),
 
 @pytest.mark.parametrize("method", list(CalibrationMethod))
 def test_recovery_with_default_noise_within_stated_tolerance(noisy, method):
-    res = calibrate(noisy.headset.track_T_eye, noisy.mocap.trajectory(), method,
+    res = calibrate(noisy.headset.track_T_eye, noisy.reference.trajectory(), method,
                     clock_offset_s=0.0)
     t_err, r_err = res.errors(noisy.truth.body_T_eye)
     t_tol, r_tol = TOLERANCE[method]
@@ -60,7 +60,7 @@ def test_recovery_with_default_noise_within_stated_tolerance(noisy, method):
 def test_clock_offset_is_estimated():
     cfg = SimConfig(duration_s=60.0, mocap=MocapModel(clock_offset_s=0.137))
     user = simulate("calibration", cfg, seed=1).users[0]
-    res = calibrate(user.headset.track_T_eye, user.mocap.trajectory(), "paper")
+    res = calibrate(user.headset.track_T_eye, user.reference.trajectory(), "paper")
     assert res.clock_offset_s == pytest.approx(0.137, abs=0.001)
     t_err, r_err = res.errors(user.truth.body_T_eye)
     assert t_err < 0.005 and r_err < 0.3
@@ -68,7 +68,7 @@ def test_clock_offset_is_estimated():
 
 def test_unknown_method_lists_the_known_ones(clean):
     with pytest.raises(ConfigError, match="known: paper, shah, li"):
-        calibrate(clean.headset.track_T_eye, clean.mocap.trajectory(), "magic", 0.0)
+        calibrate(clean.headset.track_T_eye, clean.reference.trajectory(), "magic", 0.0)
 
 
 def test_offset_error_known_case():

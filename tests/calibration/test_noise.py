@@ -14,7 +14,7 @@ from coloc_fg.sim import HeadsetModel, MocapModel, SimConfig, simulate
 def _fit(headset: HeadsetModel, mocap: MocapModel, seed: int):
     cfg = SimConfig(duration_s=60.0, headset=headset, mocap=mocap)
     user = simulate("calibration", cfg, seed=seed).users[0]
-    rec = (user.headset.track_T_eye, user.mocap.trajectory())
+    rec = (user.headset.track_T_eye, user.reference.trajectory())
     first = calibrate_graph(*rec)
     return user, rec, fit_noise([rec], [first.clock], [first.body_T_eye])
 
@@ -67,8 +67,8 @@ def test_noise_data_is_what_calibrate_reports():
     """``calibrate(..., noise="data")`` says where its noise came from and what it was."""
     cfg = SimConfig(duration_s=30.0, headset=HeadsetModel(reloc_per_min=0))
     user = simulate("calibration", cfg, seed=4).users[0]
-    res = calibrate(user.headset.track_T_eye, user.mocap.trajectory(), "graph", noise="data")
+    res = calibrate(user.headset.track_T_eye, user.reference.trajectory(), "graph", noise="data")
     assert res.noise_source == "data" and set(res.noise) >= {"meas_pos_m", "meas_rot_deg"}
     assert res.noise["meas_rot_deg"] != BatchParams().meas_rot_deg
     with pytest.raises(ValueError, match="noise must be one of data, model"):
-        calibrate(user.headset.track_T_eye, user.mocap.trajectory(), "graph", noise="guess")
+        calibrate(user.headset.track_T_eye, user.reference.trajectory(), "graph", noise="guess")

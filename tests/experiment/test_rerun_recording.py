@@ -54,7 +54,7 @@ def test_the_recording_has_every_entity_with_its_rows(out):
         u = user.name
         for part in ("eye", "left_hand", "right_hand"):
             assert rows[f"world/{u}/truth/{part}"]["Transform3D"] == n
-        measured = int(user.mocap.measured.sum())
+        measured = int(user.reference.measured.sum())
         assert rows[f"world/{u}/reference"]["Transform3D"] == measured
         assert rows[f"world/{u}/reference_arrived"]["Transform3D"] == measured
         for strategy in ("threshold", "smoothed"):

@@ -88,7 +88,7 @@ def test_cli_run_writes_outputs_and_keeps_existing_results(tmp_path):
     proc = subprocess.run([sys.executable, "-m", "coloc_fg.cli", *args], capture_output=True,
                           text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
-    assert "ATE RMSE vs mocap as received" in proc.stdout
+    assert "ATE RMSE vs the reference as received" in proc.stdout
     assert "one_time" in proc.stdout and "threshold" in proc.stdout
     with (out / "results.csv").open() as f:
         reader = csv.reader(f)

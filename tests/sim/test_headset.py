@@ -99,7 +99,7 @@ def test_same_seed_same_data_other_seed_other_data():
     a, b, c = _run(seed=3, duration=30.0), _run(seed=3, duration=30.0), _run(seed=4,
                                                                              duration=30.0)
     np.testing.assert_array_equal(a.headset.track_T_eye.poses, b.headset.track_T_eye.poses)
-    np.testing.assert_array_equal(a.mocap.world_T_body, b.mocap.world_T_body)
+    np.testing.assert_array_equal(a.reference.world_T_body, b.reference.world_T_body)
     assert not np.allclose(a.headset.track_T_eye.poses, c.headset.track_T_eye.poses)
 
 

@@ -16,7 +16,7 @@ def _user(seed=0, duration=600.0, scenario="patrol", **model):
 
 def test_rate_latency_and_jitter():
     user = _user(rate_hz=120.0, latency_ms=70.0, latency_jitter_ms=4.0)
-    m = user.mocap
+    m = user.reference
     assert 1.0 / np.median(np.diff(m.capture_stamps)) == pytest.approx(120.0)
     delay = m.arrival_stamps - m.capture_stamps
     assert np.mean(delay) == pytest.approx(0.070, abs=2e-4)
@@ -28,13 +28,13 @@ def test_rate_latency_and_jitter():
 def test_clock_offset_moves_capture_stamps_only():
     a = _user(duration=60.0, clock_offset_s=0.0)
     b = _user(duration=60.0, clock_offset_s=0.25)
-    np.testing.assert_allclose(b.mocap.capture_stamps - a.mocap.capture_stamps, 0.25)
-    np.testing.assert_allclose(b.mocap.arrival_stamps, a.mocap.arrival_stamps)
+    np.testing.assert_allclose(b.reference.capture_stamps - a.reference.capture_stamps, 0.25)
+    np.testing.assert_allclose(b.reference.arrival_stamps, a.reference.arrival_stamps)
 
 
 def test_noise_offset_and_outliers():
     user = _user(noise_pos_m=0.0005, noise_rot_deg=0.1, outlier_rate=0.01)
-    m = user.mocap
+    m = user.reference
     meas = m.measured
     truth = user.truth.world_T_eye.interpolate(m.capture_stamps[meas]).poses \
         @ geo.inverse(user.truth.body_T_eye)
@@ -52,7 +52,7 @@ def test_noise_offset_and_outliers():
 
 def test_dropouts_come_in_bursts_of_the_configured_size():
     user = _user(duration=1800.0, dropout_fraction=0.05, dropout_mean_s=0.2)
-    valid = user.mocap.valid
+    valid = user.reference.valid
     assert 1 - valid.mean() == pytest.approx(0.05, rel=0.2)
     edges = np.diff(valid.astype(int))
     starts, ends = np.flatnonzero(edges == -1), np.flatnonzero(edges == 1)
@@ -60,12 +60,12 @@ def test_dropouts_come_in_bursts_of_the_configured_size():
         ends = ends[1:]
     lengths = (ends[: len(starts)] - starts[: len(ends)]) / 100.0
     assert np.mean(lengths) == pytest.approx(0.2, rel=0.2)
-    assert np.all(np.isnan(user.mocap.world_T_body[~valid]))
+    assert np.all(np.isnan(user.reference.world_T_body[~valid]))
 
 
 def test_placeholder_before_streaming():
     user = _user(duration=30.0, stream_start_s=1.5)
-    m = user.mocap
+    m = user.reference
     early = m.capture_stamps < 1.5
     assert np.all(m.placeholder == early)
     assert np.all(is_placeholder(m.world_T_body[early]))
@@ -77,7 +77,7 @@ def test_placeholder_before_streaming():
 
 
 def test_arrival_prefix():
-    m = _user(duration=10.0).mocap
+    m = _user(duration=10.0).reference
     k = m.arrived_by(5.0)
     assert np.all(m.arrival_stamps[:k] <= 5.0) and m.arrival_stamps[k] > 5.0
 
@@ -92,9 +92,9 @@ def test_latency_is_recovered_from_the_default_simulation(scenario, seed, tol_ms
     signal), with the default jitter, noise, dropouts, outliers and tracking losses."""
     sc = simulate(scenario, SimConfig(), seed=seed)
     user = sc.users[0]
-    true_ms = 1000 * np.mean(user.mocap.arrival_stamps - user.mocap.capture_stamps)
+    true_ms = 1000 * np.mean(user.reference.arrival_stamps - user.reference.capture_stamps)
     assert true_ms == pytest.approx(70.0, abs=0.3)
-    res = estimate_latency(user.headset.track_T_eye, user.mocap.trajectory("arrival"))
+    res = estimate_latency(user.headset.track_T_eye, user.reference.trajectory("arrival"))
     assert res.lag_frames == 7
     assert res.latency_ms == pytest.approx(70.0, abs=tol_ms)
 

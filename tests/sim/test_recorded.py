@@ -38,7 +38,7 @@ def test_the_truth_is_the_recording_centred_at_eye_height():
     assert np.allclose(truth.positions[:, :2].mean(axis=0), 0.0, atol=1e-9)
     assert 1.6 <= np.median(truth.positions[:, 2]) <= 1.8  # the user's eye height
     # the mocap measures it (noise aside) and the headset drifts on top
-    eye = user.mocap.trajectory().compose(user.truth.body_T_eye, child="eye")
+    eye = user.reference.trajectory().compose(user.truth.body_T_eye, child="eye")
     inside = (eye.stamps > 1.0) & (eye.stamps < 29.0)
     err = eye.positions[inside] - truth.interpolate(eye.stamps[inside]).positions
     assert np.median(np.linalg.norm(err, axis=1)) < 0.002

@@ -15,8 +15,8 @@ def test_threads_do_not_change_the_result():
         np.testing.assert_array_equal(a.truth.body_T_eye, b.truth.body_T_eye)
         np.testing.assert_array_equal(a.headset.track_T_rhand.poses,
                                       b.headset.track_T_rhand.poses)
-        np.testing.assert_array_equal(a.mocap.world_T_body, b.mocap.world_T_body)
-        np.testing.assert_array_equal(a.mocap.arrival_stamps, b.mocap.arrival_stamps)
+        np.testing.assert_array_equal(a.reference.world_T_body, b.reference.world_T_body)
+        np.testing.assert_array_equal(a.reference.arrival_stamps, b.reference.arrival_stamps)
     # and the users differ from one another
     assert not np.allclose(serial.users[0].headset.track_T_eye.poses,
                            serial.users[1].headset.track_T_eye.poses)

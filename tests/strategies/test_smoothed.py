@@ -24,7 +24,7 @@ def user():
 
 
 def _run(user, name, params=None):
-    res = run_session(user.headset.track_T_eye, user.headset.tracked, user.mocap,
+    res = run_session(user.headset.track_T_eye, user.headset.tracked, user.reference,
                       make_strategy(name, params), user.truth.body_T_eye)
     act = res.active
     err = np.linalg.norm(res.displayed.positions[act]
@@ -110,7 +110,7 @@ def test_after_a_relocalisation_the_error_comes_back_down():
     cfg = SimConfig(repetitions=3, walk=WalkParams(speed_mps=0.6),
                     headset=HeadsetModel(reloc_per_min=1.0, jump_pos_m=0.05))
     user = simulate("patrol", cfg, seed=4).users[0]
-    res = run_session(user.headset.track_T_eye, user.headset.tracked, user.mocap,
+    res = run_session(user.headset.track_T_eye, user.headset.tracked, user.reference,
                       make_strategy("smoothed"), user.truth.body_T_eye)
     err = np.linalg.norm(res.displayed.positions - user.truth.world_T_eye.positions, axis=1)
     t = res.track_T_eye.stamps

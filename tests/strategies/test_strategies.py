@@ -22,7 +22,7 @@ def patrol():
 
 
 def _run(user, strategy, **kw):
-    return run_session(user.headset.track_T_eye, user.headset.tracked, user.mocap, strategy,
+    return run_session(user.headset.track_T_eye, user.headset.tracked, user.reference, strategy,
                        user.truth.body_T_eye, **kw)
 
 
@@ -71,7 +71,7 @@ def test_a_strategy_never_sees_a_sample_before_it_arrives(patrol):
     seen = np.array(rec.seen_arrivals)
     assert np.all(np.diff(seen) >= 0)  # in order, each once
     first_track = res.events[[e.target for e in res.events].index(State.TRACK)].frame
-    m = patrol.mocap
+    m = patrol.reference
     expected = m.arrival_stamps[m.measured]
     t = res.track_T_eye.stamps
     # this fixture never enters ERROR (where steps pause), so every sample that arrived
@@ -87,7 +87,7 @@ def test_threshold_corrects_exactly_when_the_residual_crosses(patrol):
     o = res.world_T_track.poses
     cams = res.track_T_eye.poses
     rec = res.received_world_T_eye
-    m = patrol.mocap
+    m = patrol.reference
     meas_arrival = m.arrival_stamps[m.measured]
     t = res.track_T_eye.stamps
     n_meas = np.searchsorted(meas_arrival, t, side="right")
@@ -133,7 +133,7 @@ def test_continuous_shows_the_mocap_latency_and_its_jitter(patrol):
     once = _run(patrol, make_strategy("one_time"))
     truth = patrol.truth.world_T_eye[cont.active]
     lag = estimate_latency(truth, cont.displayed[cont.active], signal="velocity")
-    true_latency = np.mean(patrol.mocap.arrival_stamps - patrol.mocap.capture_stamps)
+    true_latency = np.mean(patrol.reference.arrival_stamps - patrol.reference.capture_stamps)
     assert lag.latency_s == pytest.approx(true_latency, abs=0.005)
     lag_once = estimate_latency(truth, once.displayed[once.active], signal="velocity")
     assert abs(lag_once.latency_s) < 0.005

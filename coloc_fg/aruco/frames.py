@@ -1,0 +1,152 @@
+"""A recording's camera frames as a reference: the reference kind ``aruco_frames``.
+
+A recording names a folder of frames (or a video) and a camera file; every frame is detected
+with OpenCV's ``ArucoDetector`` and the camera's pose found from a layout's markers
+(:class:`~coloc_fg.aruco.pose.PoseTracker`), giving a
+:class:`~coloc_fg.aruco.stream.MarkerStream` of the camera on the headset::
+
+    reference:
+      kind: aruco_frames
+      path: frames/            # or frames.mp4 with stamps: frames.txt
+      options: {camera: cam.yaml, layout: layout.yaml, latency_ms: 60}
+
+Frame stamps (capture instants, on the camera's clock) come from the file names, a number of
+seconds (``12.345678.png``) or an integer of 16 or more digits, nanoseconds
+(``1403715273262142976.png``, as EuRoC and ROS name them); or from ``stamps``, a text file of
+``NAME STAMP_S`` lines for a folder, or of one ``STAMP_S`` per line, in frame order, for a
+video. ``camera``, ``layout`` and ``stamps`` relative paths are relative to the folder (or
+the video's folder). ``layout`` is a layout file (:func:`~coloc_fg.aruco.markers.read_layout`)
+or ``room`` (the default room of :func:`~coloc_fg.aruco.markers.room_layout`).
+"""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import FormatError
+from .camera import read_camera
+from .detect import detect_markers, make_detector
+from .markers import MarkerLayout, read_layout, room_layout
+from .pose import PoseLimits, PoseTracker
+from .stream import MarkerStream
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm")
+_SECONDS = re.compile(r"^[0-9]+(\.[0-9]+)?$")
+
+
+def _stamp_of(name: str) -> float | None:
+    stem = Path(name).stem
+    if not _SECONDS.match(stem):
+        return None
+    return int(stem) * 1e-9 if "." not in stem and len(stem) >= 16 else float(stem)
+
+
+def _stamps_file(path: Path, with_names: bool) -> list[tuple[str, float]]:
+    rows = []
+    try:
+        lines = path.read_text(encoding="utf-8").splitlines()
+    except FileNotFoundError:
+        raise FormatError(path, "no such stamps file") from None
+    for n, line in enumerate(lines, 1):
+        if not line.strip() or line.lstrip().startswith("#"):
+            continue
+        parts = line.split()
+        try:
+            if len(parts) != (2 if with_names else 1):
+                raise ValueError
+            rows.append((parts[0] if with_names else "", float(parts[-1])))
+        except ValueError:
+            what = "NAME STAMP_S" if with_names else "one STAMP_S"
+            raise FormatError(path, f"expected {what}, got {line.strip()!r}", n) from None
+    return rows
+
+
+def _relative(base: Path, value: str) -> Path:
+    p = Path(value)
+    return p if p.is_absolute() else base / p
+
+
+def _frames(path: Path, stamps: str | None):
+    """(stamp, image) pairs in file order."""
+    import cv2
+
+    if path.is_dir():
+        if stamps is not None:
+            listed = _stamps_file(_relative(path, stamps), with_names=True)
+        else:
+            files = sorted(f.name for f in path.iterdir()
+                           if f.suffix.lower() in IMAGE_SUFFIXES)
+            if not files:
+                raise FormatError(path, f"no frames ({', '.join(IMAGE_SUFFIXES)}) in the "
+                                  "folder")
+            listed = []
+            for name in files:
+                t = _stamp_of(name)
+                if t is None:
+                    raise FormatError(path / name, "the name is not a stamp (seconds, or "
+                                      "nanoseconds of 16+ digits); give options.stamps")
+                listed.append((name, t))
+            listed.sort(key=lambda row: row[1])
+        for name, t in listed:
+            image = cv2.imread(str(path / name), cv2.IMREAD_GRAYSCALE)
+            if image is None:
+                raise FormatError(path / name, "not an image OpenCV can read")
+            yield t, image
+        return
+    if not path.is_file():
+        raise FormatError(path, "no such folder of frames or video")
+    if stamps is None:
+        raise FormatError(path, "a video needs options.stamps (one STAMP_S per frame)")
+    listed = _stamps_file(_relative(path.parent, stamps), with_names=False)
+    video = cv2.VideoCapture(str(path))
+    if not video.isOpened():
+        raise FormatError(path, "not a video OpenCV can read")
+    try:
+        for k, (_, t) in enumerate(listed):
+            ok, frame = video.read()
+            if not ok:
+                raise FormatError(path, f"{k} frames, the stamps file lists {len(listed)}")
+            yield t, cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
+        ok, _ = video.read()
+        if ok:
+            raise FormatError(path, f"more frames than the {len(listed)} stamps")
+    finally:
+        video.release()
+
+
+def read_aruco_frames(path: str | Path, camera: str, layout: str, stamps: str | None = None,
+                      latency_ms: float = 0.0, min_markers: int = 2) -> MarkerStream:
+    """The camera's poses in a recording's frames (module docstring), each arriving
+    ``latency_ms`` after its capture (both on the camera's clock)."""
+    p = Path(path)
+    base = p if p.is_dir() else p.parent
+    cam = read_camera(_relative(base, camera))
+    markers: MarkerLayout = room_layout() if layout == "room" \
+        else read_layout(_relative(base, layout))
+    detector = make_detector(markers.dictionary)
+    tracker = PoseTracker(markers, cam, PoseLimits(min_markers=min_markers))
+    capture, poses, seen, ambiguous, rms, sigma = [], [], [], [], [], []
+    last = -np.inf
+    for t, image in _frames(p, stamps):
+        if not t > last:
+            raise FormatError(p, f"frame stamps must rise: {t:.9f} s after {last:.9f} s")
+        last = t
+        if cam.width is not None and image.shape[::-1] != (cam.width, cam.height):
+            raise FormatError(p, f"a frame of {image.shape[1]}x{image.shape[0]} px, the "
+                              f"camera's is {cam.width}x{cam.height}")
+        pose = tracker.update(t, detect_markers(image, detector))
+        capture.append(t)
+        poses.append(pose.world_T_camera if pose.world_T_camera is not None
+                     else np.full((4, 4), np.nan))
+        seen.append(pose.markers)
+        ambiguous.append(pose.ambiguous)
+        rms.append(pose.reprojection_px)
+        sigma.append(pose.position_sigma_m)
+    if not capture:
+        raise FormatError(p, "no frames")
+    stamps_s = np.array(capture)
+    return MarkerStream("camera", stamps_s, stamps_s + latency_ms / 1000.0, np.array(poses),
+                        np.array(seen), np.array(ambiguous), np.array(rms), np.array(sigma))

@@ -1,0 +1,39 @@
+"""Markers as a reference: the poses of a camera that sees printed markers, one per image.
+
+The second kind of :class:`~coloc_fg.reference.ReferenceStream`. Its *body* is the camera on
+the headset (``headset_camera`` setup): each image whose markers give a pose
+(:func:`~coloc_fg.aruco.pose.camera_pose`) is a measurement of ``world_T_camera``, and the
+calibrated offset is ``camera_T_eye`` (the inverse of the camera's offset from the eye,
+``eye_T_camera``), so everything that consumes mocap consumes it unchanged.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..geometry import FloatArray
+from ..reference import ReferenceStream
+
+
+@dataclass(frozen=True)
+class MarkerStream(ReferenceStream):
+    """The camera's poses as a client receives them; NaN where an image gave none."""
+
+    body: str
+    capture_stamps: FloatArray  #: exposure mid-points, on the camera's clock [s]
+    arrival_stamps: FloatArray  #: on the headset clock [s], non-decreasing
+    world_T_body: FloatArray  #: ``world_T_camera``
+    markers: np.ndarray  #: (N,) markers of the layout seen in each image
+    ambiguous: np.ndarray  #: (N,) one marker whose planar flip could not be resolved
+    reprojection_px: FloatArray  #: (N,) RMS corner reprojection error of the pose
+    #: (N,) the largest sigma of the pose's position from the PnP Jacobian [m] (inf: none)
+    position_sigma_m: FloatArray
+
+    kind = "aruco"
+
+    @property
+    def measured(self) -> np.ndarray:
+        """Images whose markers gave a pose."""
+        return np.isfinite(self.world_T_body[:, 0, 0])

@@ -1,0 +1,119 @@
+"""A recording's camera frames as the reference (kind aruco_frames): frames rendered from a
+simulated walk, written as image files or a video, read back, and run as a recording."""
+
+import numpy as np
+import pytest
+import yaml
+
+from coloc_fg import geometry as geo
+from coloc_fg.aruco.camera import write_camera
+from coloc_fg.aruco.frames import read_aruco_frames
+from coloc_fg.aruco.markers import read_layout, room_layout, write_layout
+from coloc_fg.config import load_config
+from coloc_fg.errors import FormatError
+from coloc_fg.experiment import run_experiment
+from coloc_fg.io import write_trajectory
+from coloc_fg.sim import SimConfig, simulate
+from coloc_fg.sim.camera import ArucoModel
+from coloc_fg.sim.render import MarkerRenderer
+
+MODEL = ArucoModel(width=640, height=480, focal_px=400.0)
+
+
+@pytest.fixture(scope="module")
+def recording(tmp_path_factory):
+    """30 s of the calibration walk: the headset's log, the camera's frames named by their
+    stamps, the camera file and the layout file, and the truth."""
+    import cv2
+
+    folder = tmp_path_factory.mktemp("rec")
+    sc = simulate("calibration", SimConfig(duration_s=30.0, reference="aruco", aruco=MODEL),
+                  seed=0)
+    user = sc.users[0]
+    layout = room_layout()
+    write_layout(folder / "layout.yaml", layout)
+    write_camera(folder / "cam.yaml", MODEL.camera())
+    frames = folder / "frames"
+    frames.mkdir()
+    renderer = MarkerRenderer(MODEL.camera(), layout)
+    rng = np.random.default_rng(0)
+    eye_T_camera = geo.inverse(user.truth.body_T_eye)
+    stamps = user.reference.capture_stamps
+    world_T_camera = user.truth.world_T_eye.interpolate(stamps).poses @ eye_T_camera
+    for t, pose in zip(stamps, world_T_camera, strict=True):
+        cv2.imwrite(str(frames / f"{t:.6f}.png"), renderer.render(geo.inverse(pose), None, rng))
+    write_trajectory(folder / "headset.tum", user.headset.track_T_eye, "tum")
+    return folder, user, world_T_camera
+
+
+def test_layout_files_round_trip(tmp_path):
+    layout = room_layout()
+    write_layout(tmp_path / "l.yaml", layout)
+    back = read_layout(tmp_path / "l.yaml")
+    assert back.ids == layout.ids and back.anchor == layout.anchor
+    np.testing.assert_allclose(back.world_T_marker, layout.world_T_marker, atol=1e-6)
+
+
+def test_frames_give_the_cameras_poses(recording):
+    folder, user, world_T_camera = recording
+    stream = read_aruco_frames(folder / "frames", "../cam.yaml", "../layout.yaml",
+                               latency_ms=60.0)
+    assert stream.kind == "aruco" and len(stream) == len(world_T_camera)
+    np.testing.assert_allclose(stream.capture_stamps, user.reference.capture_stamps,
+                               atol=1e-6)
+    np.testing.assert_allclose(stream.arrival_stamps - stream.capture_stamps, 0.060)
+    m = stream.measured
+    assert m.mean() > 0.7
+    err = np.linalg.norm(stream.world_T_body[m][:, :3, 3] - world_T_camera[m][:, :3, 3], axis=1)
+    assert np.median(err) < 0.01
+
+
+def test_a_video_with_a_stamps_file(recording, tmp_path):
+    import cv2
+
+    folder, user, _ = recording
+    names = sorted((folder / "frames").iterdir())[:30]
+    video = cv2.VideoWriter(str(tmp_path / "v.avi"), cv2.VideoWriter_fourcc(*"MJPG"), 30,
+                            (640, 480))
+    for name in names:
+        video.write(cv2.imread(str(name)))
+    video.release()
+    (tmp_path / "v.txt").write_text("".join(f"{n.stem}\n" for n in names))
+    stream = read_aruco_frames(tmp_path / "v.avi", str(folder / "cam.yaml"), "room",
+                               stamps="v.txt")
+    assert len(stream) == 30 and stream.measured.mean() > 0.5
+    (tmp_path / "short.txt").write_text("".join(f"{n.stem}\n" for n in names[:20]))
+    with pytest.raises(FormatError, match="more frames than the 20 stamps"):
+        read_aruco_frames(tmp_path / "v.avi", str(folder / "cam.yaml"), "room",
+                          stamps="short.txt")
+
+
+def test_bad_frames_are_named(recording, tmp_path):
+    folder, _, _ = recording
+    cam = str(folder / "cam.yaml")
+    (tmp_path / "a.png").write_bytes(b"no png")
+    with pytest.raises(FormatError, match="a.png: the name is not a stamp"):
+        read_aruco_frames(tmp_path, cam, "room")
+    (tmp_path / "a.png").rename(tmp_path / "1.5.png")
+    with pytest.raises(FormatError, match="1.5.png: not an image"):
+        read_aruco_frames(tmp_path, cam, "room")
+    (tmp_path / "s.txt").write_text("1.5.png 1.5\nno-stamp\n")
+    with pytest.raises(FormatError, match=r"s.txt:2: expected NAME STAMP_S"):
+        read_aruco_frames(tmp_path, cam, "room", stamps="s.txt")
+
+
+def test_a_recording_config_runs_every_strategy_on_frames(recording):
+    folder, user, _ = recording
+    config = folder / "rec.yaml"
+    config.write_text(yaml.safe_dump({
+        "experiment": "frames", "scenarios": [], "figures": False,
+        "calibration": {"method": "paper", "compare": []},
+        "recordings": [{"name": "walk", "headset": {"path": "headset.tum", "format": "tum"},
+                        "reference": {"kind": "aruco_frames", "path": "frames",
+                                      "options": {"camera": "../cam.yaml",
+                                                  "layout": "../layout.yaml",
+                                                  "latency_ms": 60.0}}}]}))
+    result = run_experiment(load_config(config))
+    rows = {(r.strategy, r.metric): r.value for r in result.rows}
+    for strategy in ("one_time", "continuous", "threshold", "smoothed", "smoothed_kf"):
+        assert np.isfinite(rows[(strategy, "ate_rmse")])
