@@ -91,6 +91,10 @@ class ArucoModel:
     detection: DetectionModel = field(default_factory=DetectionModel)
 
     def __post_init__(self) -> None:
+        if self.setup != "headset_camera" or self.mode not in ("fast", "rendered"):
+            raise ConfigError(f"ArucoModel: setup must be 'headset_camera' (room_cameras is "
+                              f"not built yet) and mode 'fast' or 'rendered', got "
+                              f"{self.setup!r}, {self.mode!r}")
         if not 1.0 <= self.rate_hz <= 240.0:
             raise ConfigError(f"ArucoModel.rate_hz must be in [1, 240], got {self.rate_hz}")
         if not (64 <= self.width <= 8192 and 64 <= self.height <= 8192):

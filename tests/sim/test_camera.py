@@ -75,6 +75,8 @@ def test_rendered_mode_detects_with_opencv_and_agrees_with_the_fast_mode():
     ({"exposure_ms": -1.0}, "exposure_ms"),
     ({"distortion": (0.1, 0.2, 0.3)}, "distortion"),
     ({"width": 10}, "width"),
+    ({"mode": "painted"}, "mode 'fast' or 'rendered'"),
+    ({"setup": "room_cameras"}, "room_cameras is not built yet"),
 ])
 def test_bad_models(change, message):
     with pytest.raises(ConfigError, match=message):
