@@ -73,7 +73,11 @@ def _latency_signal(traj: Trajectory, grid: FloatArray, kind: str, cutoff_hz: fl
         sig = np.linalg.norm(np.diff(sampled.positions, axis=0), axis=1)[:, None] / dt
         sig = np.vstack([sig, sig[-1:]])
     idx = np.clip(np.searchsorted(traj.stamps, grid, side="right"), 1, len(traj) - 1)
-    gap = (traj.stamps[idx] - traj.stamps[idx - 1]) > max_gap_s
+    # a gap: longer than max_gap_s, or than one missing sample of a slower trajectory (a 15 Hz
+    # camera's every interval would be a gap of 50 ms)
+    spacing = np.diff(traj.stamps)
+    nominal = float(np.median(spacing)) if len(spacing) else 0.0
+    gap = (traj.stamps[idx] - traj.stamps[idx - 1]) > max(max_gap_s, 1.5 * nominal)
     # a gap spoils the filtered signal around it: widen by the filter's support
     widen = int(np.ceil(1.0 / cutoff_hz / dt))
     bad = np.convolve(gap.astype(float), np.ones(2 * widen + 1), mode="same") > 0
@@ -132,8 +136,9 @@ def estimate_latency(
 
     Both are resampled at ``rate_hz`` over their common span and low-passed at
     ``cutoff_hz``. Samples that spike faster than ``max_rate_rad_s`` (marker swaps) are
-    dropped first, and stretches near gaps longer than ``max_gap_s`` (dropouts) are left out
-    of the comparison. The integer lag (frames of ``1 / rate_hz``, as the paper reports: 7
+    dropped first, and stretches near gaps longer than ``max_gap_s`` (dropouts), or than 1.5
+    of a trajectory's median sample interval (a missing sample of a slower one), are left
+    out of the comparison. The integer lag (frames of ``1 / rate_hz``, as the paper reports: 7
     frames at 100 Hz) minimises the squared difference within ``max_lag_s``; ``subframe``
     refines it continuously, shifting by a Fourier phase ramp: an all-pass shift, unlike
     linear interpolation, which damps noise at half-frame shifts and biases the result

@@ -4,8 +4,10 @@ import numpy as np
 import pytest
 
 from coloc_fg import geometry as geo
+from coloc_fg.calibration.pairing import estimate_clock_offset
 from coloc_fg.errors import TrajectoryError
 from coloc_fg.latency import delay_by_regression, estimate_latency
+from coloc_fg.sim import MocapModel, SimConfig, simulate
 from coloc_fg.trajectory import Trajectory
 
 from .conftest import random_trajectory
@@ -66,3 +68,13 @@ def test_delay_by_regression_recovers_a_known_delay():
     still = Trajectory(t, np.tile(np.eye(4), (len(t), 1, 1)))
     with pytest.raises(TrajectoryError, match="does not move"):
         delay_by_regression(still, still)
+
+
+@pytest.mark.parametrize("rate_hz", [10.0, 15.0])
+def test_a_slow_reference_is_not_one_long_gap(rate_hz):
+    """At 10-15 Hz (a camera seeing markers) every interval is longer than the 50 ms gap
+    threshold; a gap is then a missing sample, and the offset is found as at 100 Hz."""
+    cfg = SimConfig(duration_s=40.0, mocap=MocapModel(rate_hz=rate_hz, clock_offset_s=0.02))
+    user = simulate("calibration", cfg, seed=0).users[0]
+    offset = estimate_clock_offset(user.headset.track_T_eye, user.reference.trajectory())
+    assert offset == pytest.approx(0.02, abs=0.005)
