@@ -72,7 +72,6 @@ def single_marker_views(camera: Camera, distances_m, angles_deg, per_cell: int,
     """One 0.2 m marker of ``DICT_4X4_100`` seen ``per_cell`` times at each distance, angle
     and blur, rendered and detected by OpenCV's detector (``rendered``) or modelled
     (``fast``); the draws depend on ``seed`` only."""
-
     layout = MarkerLayout("DICT_4X4_100", 0.2, (7,), facing(np.zeros(3), [0, 0, 1])[None],
                           (True,))
     rng = np.random.default_rng(seed)
@@ -121,8 +120,10 @@ def single_marker_views(camera: Camera, distances_m, angles_deg, per_cell: int,
 def fit_detection_model(views: Views) -> DetectionModel:
     """The model's constants that make rendered ``views`` most likely, in two steps: the
     views without blur give the static terms, those with blur then the blur terms. The
-    detection probability by a Bernoulli likelihood, the corner noise by a Gaussian one
-    (corners more than 10 px off, wrong corners, left out)."""
+    detection probability by a Bernoulli likelihood; the corner noise by a Gaussian one over
+    the views whose corners are all within ``WRONG_CORNER_PX``; the rate of the others (a
+    corner that ran off) by a Bernoulli one, and their size from them; the share of the
+    noise that is not affine as a ratio of sums."""
     start = DetectionModel()
     ok = np.isfinite(views.side)
     still = views.blur_px == 0
