@@ -65,14 +65,6 @@ class Camera:
                                   self.distortion)
         return px.reshape(*pts.shape[:-1], 2)
 
-    def undistorted_rays(self, pixels: FloatArray) -> FloatArray:
-        """Normalised image points (x/z, y/z) (..., 2) of pixels (..., 2)."""
-        import cv2
-
-        px = np.asarray(pixels, float)
-        out = cv2.undistortPoints(px.reshape(-1, 1, 2), self.camera_matrix, self.distortion)
-        return out.reshape(px.shape)
-
 
 def read_camera(path: str | Path) -> Camera:
     """A camera file in OpenCV's FileStorage format (see the module docstring)."""

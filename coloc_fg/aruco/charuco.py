@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ColocError, ConfigError
+from ..errors import ColocError, ConfigError, FormatError
 from ..geometry import FloatArray
 from .camera import Camera
 from .detect import read_image
@@ -83,8 +83,8 @@ def calibrate_camera(images: Sequence[str | Path], board) -> CameraCalibration:
     for path in images:
         view = detect_board(read_image(path), board)
         if size is not None and view.image_size != size:
-            raise ColocError(f"{path}: {view.image_size[0]}x{view.image_size[1]} px, the "
-                             f"other images are {size[0]}x{size[1]}: one camera, one size")
+            raise FormatError(path, f"{view.image_size[0]}x{view.image_size[1]} px, the "
+                              f"other images are {size[0]}x{size[1]}: one camera, one size")
         size = view.image_size
         if len(view.corner_ids) < MIN_CORNERS or board.checkCharucoCornersCollinear(
                 view.corner_ids.reshape(-1, 1)):

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import geometry as geo
-from ..errors import ColocError
+from ..errors import FormatError
 from ..geometry import FloatArray
 from .camera import Camera
 from .markers import dictionary, marker_corners
@@ -42,10 +42,10 @@ def read_image(path, grey: bool = True) -> np.ndarray:
 
     p = Path(path)
     if not p.is_file():
-        raise ColocError(f"{p}: no such image")
+        raise FormatError(p, "no such image")
     image = cv2.imread(str(p), cv2.IMREAD_GRAYSCALE if grey else cv2.IMREAD_COLOR)
     if image is None:
-        raise ColocError(f"{p}: not an image OpenCV can read")
+        raise FormatError(p, "not an image OpenCV can read")
     return image
 
 

@@ -27,8 +27,9 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import FormatError
+from ..io._text import numbered_rows, parse_floats, read_text
 from .camera import read_camera
-from .detect import detect_markers, make_detector
+from .detect import detect_markers, make_detector, read_image
 from .markers import MarkerLayout, read_layout, room_layout
 from .pose import PoseLimits, PoseTracker
 from .stream import MarkerStream
@@ -45,22 +46,14 @@ def _stamp_of(name: str) -> float | None:
 
 
 def _stamps_file(path: Path, with_names: bool) -> list[tuple[str, float]]:
+    """``NAME STAMP_S`` rows (``with_names``) or one ``STAMP_S`` per row."""
+    what = "NAME STAMP_S" if with_names else "one STAMP_S"
     rows = []
-    try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except FileNotFoundError:
-        raise FormatError(path, "no such stamps file") from None
-    for n, line in enumerate(lines, 1):
-        if not line.strip() or line.lstrip().startswith("#"):
-            continue
-        parts = line.split()
-        try:
-            if len(parts) != (2 if with_names else 1):
-                raise ValueError
-            rows.append((parts[0] if with_names else "", float(parts[-1])))
-        except ValueError:
-            what = "NAME STAMP_S" if with_names else "one STAMP_S"
-            raise FormatError(path, f"expected {what}, got {line.strip()!r}", n) from None
+    for line, fields in numbered_rows(path, read_text(path), None):
+        if len(fields) != (2 if with_names else 1):
+            raise FormatError(path, f"expected {what}, got {' '.join(fields)!r}", line)
+        (stamp,) = parse_floats(path, line, fields[-1:], what, first=len(fields))
+        rows.append((fields[0] if with_names else "", stamp))
     return rows
 
 
@@ -91,10 +84,7 @@ def _frames(path: Path, stamps: str | None):
                 listed.append((name, t))
             listed.sort(key=lambda row: row[1])
         for name, t in listed:
-            image = cv2.imread(str(path / name), cv2.IMREAD_GRAYSCALE)
-            if image is None:
-                raise FormatError(path / name, "not an image OpenCV can read")
-            yield t, image
+            yield t, read_image(path / name)
         return
     if not path.is_file():
         raise FormatError(path, "no such folder of frames or video")

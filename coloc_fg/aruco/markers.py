@@ -16,6 +16,7 @@ import numpy as np
 from .. import geometry as geo
 from ..errors import ConfigError, FormatError
 from ..geometry import FloatArray
+from ..io._text import QUATERNION_NORM_TOLERANCE
 
 
 def dictionary_names() -> list[str]:
@@ -98,9 +99,14 @@ class MarkerLayout:
         return {m: i for i, m in enumerate(self.ids)}
 
     def world_corners(self) -> FloatArray:
-        """(M, 4, 3) every marker's corners in the room."""
-        local = marker_corners(self.size_m)
-        return geo.transform_points(self.world_T_marker[:, None], local[None])
+        """(M, 4, 3) every marker's corners in the room (made once; read-only)."""
+        corners = self.__dict__.get("_world_corners")
+        if corners is None:  # asked for every image: kept on the (frozen) layout
+            corners = geo.transform_points(self.world_T_marker[:, None],
+                                           marker_corners(self.size_m)[None])
+            corners.setflags(write=False)
+            object.__setattr__(self, "_world_corners", corners)
+        return corners
 
 
 def room_layout(side_m: float = 7.0, spacing_m: float = 1.0,
@@ -157,7 +163,8 @@ def read_layout(path: str | Path) -> MarkerLayout:
         try:
             q = np.asarray(m["quat_xyzw"], float)
             pos = np.asarray(m["position_m"], float)
-            if q.shape != (4,) or pos.shape != (3,) or not abs(np.linalg.norm(q) - 1) < 1e-3:
+            if q.shape != (4,) or pos.shape != (3,) or not abs(np.linalg.norm(q) - 1) \
+                    <= QUATERNION_NORM_TOLERANCE:
                 raise ValueError
             ids.append(int(m["id"]))
         except (TypeError, ValueError):

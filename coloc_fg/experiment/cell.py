@@ -35,6 +35,9 @@ from .rerun_recording import record_run
 from .rows import CalibrationRow, Row
 from .traces import UserRun, trace_of
 
+#: a recording's headset frames in a longer gap of its reference are not judged against it
+MAX_TRUTH_GAP_S = 0.2
+
 
 @dataclass(frozen=True)
 class CellResult:
@@ -201,7 +204,8 @@ def run_recording(cell: Cell) -> CellResult:
     would live. The run's own clock is then estimated with that ``body_T_eye`` held
     (:func:`~coloc_fg.calibration.reestimate_clock`: the two machines' clocks drift apart
     between runs), and the reference eye, for ``ate_rmse``, is the reference's body at the
-    headset's instants on that clock, carrying the offset. Both clocks are reported.
+    headset's instants on that clock, carrying the offset, where the reference has no gap of
+    more than ``MAX_TRUTH_GAP_S``. Both clocks are reported.
     """
     cfg, rec = cell.experiment, cell.recording
     headset = _read(rec.headset)
@@ -233,6 +237,9 @@ def run_recording(cell: Cell) -> CellResult:
     headset = headset[(headset.stamps >= t_ref[0]) & (headset.stamps <= t_ref[-1])]
     truth = Trajectory(t_ref, body.poses, body.parent, body.child) \
         .interpolate(headset.stamps).compose(cal.body_T_eye, child="eye")
+    # in a gap of the reference (markers out of sight) the interpolation is no truth
+    after = np.clip(np.searchsorted(t_ref, headset.stamps), 1, len(t_ref) - 1)
+    known = t_ref[after] - t_ref[after - 1] <= MAX_TRUTH_GAP_S
     tracked = np.ones(len(headset), dtype=bool)
     rows = []
     user = UserRun("user1", truth, {}, stream, run_clock, np.zeros(0))
@@ -242,7 +249,7 @@ def run_recording(cell: Cell) -> CellResult:
                           cal.clock, cfg.session.loss_timeout_s)
         user.sessions[sspec.column] = res
         for metric, (value, unit) in session_metrics(res, truth, cfg.metrics,
-                                                     rec.name).items():
+                                                     rec.name, known).items():
             rows.append(Row(cfg.experiment, rec.name, 0, "user1", sspec.column, metric, value,
                             unit))
     return _outputs(cell, rows, cal_rows, [user], None)

@@ -47,21 +47,24 @@ Metrics = dict[str, tuple[float, str]]  #: metric name -> (value, unit)
 
 
 def session_metrics(res: SessionResult, world_T_eye: Trajectory, spec: MetricsSpec,
-                    name: str = "user") -> Metrics:
-    """The single-user metrics of one session against the true eye (same stamps)."""
+                    name: str = "user", known: np.ndarray | None = None) -> Metrics:
+    """The single-user metrics of one session against the true eye (same stamps). ``known``
+    (per frame): where the true eye is known; the metrics against it (``ate_rmse``,
+    ``display_latency``) leave the other frames out (a recording's reference in a gap)."""
     act = res.active
     if act.sum() < 10:
         raise ColocError(f"{name}: the session never reached TRACK "
                          f"(events: {[e.target.name for e in res.events]})")
     shown = res.displayed[act]
-    truth = world_T_eye[act]
+    judged = act if known is None else act & known
+    truth, shown_judged = world_T_eye[judged], res.displayed[judged]
     rec = res.received_world_T_eye[act]
     ok = np.isfinite(rec[:, 0, 3])
     received = Trajectory(shown.stamps[ok], rec[ok], "world", "reference_eye")
     steps = correction_steps(res.world_T_track[act], res.track_T_eye[act],
                              spec.perceptible_translation_m, spec.perceptible_rotation_deg)
     out = {
-        "ate_rmse": (ate_paired(truth, shown).rmse_m, "m"),
+        "ate_rmse": (ate_paired(truth, shown_judged).rmse_m, "m"),
         "ate_rmse_paper": (ate_paired(received, shown[ok]).rmse_m if ok.any()
                            else float("nan"), "m"),
         "max_step_translation": (steps.max_translation_m, "m"),
@@ -72,7 +75,7 @@ def session_metrics(res: SessionResult, world_T_eye: Trajectory, spec: MetricsSp
         "error_frames": (float(np.sum(res.states[act] == State.ERROR)), "count"),
     }
     for key, ref, dly in (("latency_estimate", shown, received),
-                          ("display_latency", truth, shown)):
+                          ("display_latency", truth, shown_judged)):
         try:
             out[key] = (estimate_latency(ref, dly, signal="velocity").latency_ms, "ms")
         except ColocError:

@@ -36,7 +36,6 @@ class Views:
     angle_deg: FloatArray  #: (N,)
     blur_px: FloatArray  #: (N,) the marker's image motion during the exposure
     side: FloatArray  #: (N,) mean edge [px]
-    min_side: FloatArray  #: (N,)
     tan_theta: FloatArray  #: (N,)
     detected: np.ndarray  #: (N,) bool
     corners: FloatArray  #: (N, 4, 2) the true corners [px]
@@ -106,7 +105,6 @@ def single_marker_views(camera: Camera, distances_m, angles_deg, per_cell: int,
                     side = p.side[0] if len(p.rows) else np.nan
                     for key, value in (("distance_m", d), ("angle_deg", ang), ("blur_px", b),
                                        ("side", side),
-                                       ("min_side", p.min_side[0] if len(p.rows) else np.nan),
                                        ("tan_theta", p.tan_theta[0] if len(p.rows) else np.nan),
                                        ("detected", hit),
                                        ("corners", p.corners[0] if len(p.rows)

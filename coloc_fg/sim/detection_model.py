@@ -51,7 +51,7 @@ class DetectionModel:
     max_blur_ratio: float = 0.229
     blur_ratio_width: float = 0.0391
     side_nodes_px: tuple[float, ...] = (16, 24, 32, 48, 64, 128, 256, 512)
-    sigma_at_side_px: tuple[float, ...] = (0.318, 0.376, 0.224, 0.188, 0.167, 0.18, 0.134,
+    sigma_at_side_px: tuple[float, ...] = (0.319, 0.376, 0.224, 0.188, 0.167, 0.18, 0.134,
                                            0.078)
     angle_nodes_deg: tuple[float, ...] = (0, 20, 40, 50, 60, 70, 80)
     angle_gain: tuple[float, ...] = (1.0, 1.04, 1.1, 1.05, 1.24, 1.61, 3.6)
@@ -105,7 +105,6 @@ class Projected:
     rows: np.ndarray  #: (K,) rows of the layout
     corners: FloatArray  #: (K, 4, 2) [px]
     side: FloatArray  #: (K,) mean edge [px]
-    min_side: FloatArray  #: (K,) shortest edge [px]
     tan_theta: FloatArray  #: (K,) tangent of the viewing angle
     inside: np.ndarray  #: (K,) every corner inside the image (3 px from its border)
 
@@ -125,7 +124,7 @@ def project_layout(camera: Camera, layout: MarkerLayout, camera_T_world: FloatAr
     inside = np.all((px[..., 0] >= 3) & (px[..., 0] <= w - 4) & (px[..., 1] >= 3)
                     & (px[..., 1] <= h - 4), axis=1)
     c = cos[rows]
-    return Projected(rows, px, edges.mean(axis=1), edges.min(axis=1),
+    return Projected(rows, px, edges.mean(axis=1),
                      np.sqrt(np.maximum(1.0 - c ** 2, 0.0)) / np.maximum(c, 1e-3), inside)
 
 

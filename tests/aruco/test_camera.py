@@ -58,9 +58,12 @@ def test_a_missing_camera_file():
         read_camera("/nonexistent/cam.yaml")
 
 
-def test_projection_matches_opencv_with_distortion():
+def test_projection_with_distortion_round_trips_through_opencvs_undistortion():
+    import cv2
+
     cam = Camera.pinhole(640, 480, 500.0, (0.1, -0.2, 0.0, 0.0))
     pts = np.array([[0.1, -0.05, 1.0], [-0.3, 0.2, 2.0]])
     px = cam.project(pts)
-    rays = cam.undistorted_rays(px)
-    np.testing.assert_allclose(rays, pts[:, :2] / pts[:, 2:], atol=1e-6)
+    assert np.abs(px - Camera.pinhole(640, 480, 500.0).project(pts)).max() > 0.1  # distorted
+    rays = cv2.undistortPoints(px.reshape(-1, 1, 2), cam.camera_matrix, cam.distortion)
+    np.testing.assert_allclose(rays.reshape(-1, 2), pts[:, :2] / pts[:, 2:], atol=1e-6)

@@ -117,3 +117,8 @@ def test_a_recording_config_runs_every_strategy_on_frames(recording):
     rows = {(r.strategy, r.metric): r.value for r in result.rows}
     for strategy in ("one_time", "continuous", "threshold", "smoothed", "smoothed_kf"):
         assert np.isfinite(rows[(strategy, "ate_rmse")])
+    # the calibration found the camera's offset from the frames: the model fits the poses
+    # to a few millimetres, and smoothed follows them within a centimetre
+    cal = {r.metric: r.value for r in result.calibration_rows}
+    assert cal["calib_residual"] < 0.01
+    assert rows[("smoothed", "ate_rmse")] < 0.01
