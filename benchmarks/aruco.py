@@ -1,13 +1,15 @@
 """What markers cost: rendered frames per second per core at 1280x960 with OpenCV's detector
 (goal: at least 50), the fast mode's speed-up over it (goal: at least 100x), and a run of
-configs/aruco.yaml in the fast mode against the same run on mocap (goal: at most 2x).
+configs/aruco.yaml in the fast mode against the same run on mocap (goal: at most 2x); with
+each mode, how far its poses are off the truth (median and worst).
 
-    python benchmarks/aruco.py [--json] [--scenario patrol] [--seconds 60]
+    python benchmarks/aruco.py [--json] [--scenario patrol] [--seconds 60] [--config FILE]
 
-One thread (OpenCV's too) measures frames per core. The run ratio uses one scenario of the
-config, seed 0, no calibration comparison or figures, on one process, so the two runs
-differ by the reference only. Timings on these shared machines are noisy: compare figures
-from one run.
+``--config configs/aruco_room_cameras.yaml`` measures the outside-in setup: a frame is then
+one image of each room camera. One thread (OpenCV's too) measures frames per core. The run
+ratio uses one scenario of the config, seed 0, no calibration comparison or figures, on one
+process, so the two runs differ by the reference only. Timings on these shared machines are
+noisy: compare figures from one run.
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from coloc_fg import geometry as geo
 from coloc_fg.config import load_config
 from coloc_fg.experiment import run_experiment
 from coloc_fg.experiment.cell import sim_config
@@ -33,6 +36,15 @@ def _time(fn) -> float:
     return time.perf_counter() - t0
 
 
+def _pose_errors_mm(user) -> np.ndarray:
+    """How far each pose of the user's reference is from the truth [mm]."""
+    ref = user.reference
+    m = ref.measured
+    truth = user.truth.world_T_eye.interpolate(ref.capture_stamps[m]).poses \
+        @ geo.inverse(user.truth.body_T_eye)
+    return 1000 * np.linalg.norm(ref.world_T_body[m][:, :3, 3] - truth[:, :3, 3], axis=1)
+
+
 def main() -> None:
     import cv2
 
@@ -40,13 +52,14 @@ def main() -> None:
     parser.add_argument("--json", action="store_true")
     parser.add_argument("--scenario", default="patrol")
     parser.add_argument("--seconds", type=float, default=60.0, help="simulated seconds")
+    parser.add_argument("--config", type=Path, default=CONFIG, help="an ArUco config")
     args = parser.parse_args()
     cv2.setNumThreads(1)
     base = ["seeds=[0]", "figures=false", "calibration.compare=[]", "sharing.compare=[]",
             f"scenarios=[{{name: {args.scenario}, duration_s: {args.seconds}}}]"]
     figures = {}
     for mode in ("rendered", "fast"):
-        cfg = load_config(CONFIG, [*base, f"aruco.mode={mode}"])
+        cfg = load_config(args.config, [*base, f"aruco.mode={mode}"])
         spec = cfg.scenarios[0]
         sc = None
 
@@ -56,24 +69,38 @@ def main() -> None:
 
         seconds = _time(make)
         ref = sc.users[0].reference
+        err = _pose_errors_mm(sc.users[0])
         figures[mode] = {"frames": len(ref), "seconds": seconds,
                          "frames_per_s": len(ref) / seconds,
-                         "posed": float(np.mean(ref.measured))}
+                         "posed": float(np.mean(ref.measured)),
+                         "error_median_mm": float(np.median(err)),
+                         "error_max_mm": float(err.max())}
     speedup = figures["fast"]["frames_per_s"] / figures["rendered"]["frames_per_s"]
     cv2.setNumThreads(-1)
     runs = {}
     for reference in ("mocap", "aruco"):
-        cfg = load_config(CONFIG, [*base, f"reference={reference}"])
+        cfg = load_config(args.config, [*base, f"reference={reference}"])
         runs[reference] = _time(lambda cfg=cfg: run_experiment(cfg))
     out = {"rendered_frames_per_s_per_core": figures["rendered"]["frames_per_s"],
            "fast_frames_per_s_per_core": figures["fast"]["frames_per_s"],
            "fast_speedup": speedup, "run_mocap_s": runs["mocap"], "run_aruco_s": runs["aruco"],
-           "run_ratio": runs["aruco"] / runs["mocap"]}
-    print(f"rendered: {figures['rendered']['frames']} frames of 1280x960 in "
+           "run_ratio": runs["aruco"] / runs["mocap"],
+           **{f"{mode}_error_{k}_mm": figures[mode][f"error_{k}_mm"]
+              for mode in figures for k in ("median", "max")}}
+    setup = cfg.aruco.setup
+    images = len(cfg.aruco.room.positions(cfg.aruco.layout.side_m)) \
+        if setup == "room_cameras" else 1
+    size = f"{cfg.aruco.width}x{cfg.aruco.height}"
+    print(f"{args.config.name} ({setup}), {args.scenario}, {args.seconds:g} s")
+    print(f"rendered: {figures['rendered']['frames']} frames of "
+          f"{size if images == 1 else f'{images} images of {size}'} in "
           f"{figures['rendered']['seconds']:.1f} s: {out['rendered_frames_per_s_per_core']:.0f} "
           f"frames/s on one core (goal >= 50), a pose from {figures['rendered']['posed']:.0%}")
     print(f"fast: {out['fast_frames_per_s_per_core']:.0f} frames/s, {speedup:.0f}x the rendered "
           f"mode (goal >= 100x), a pose from {figures['fast']['posed']:.0%}")
+    for mode in figures:
+        print(f"{mode}: the poses are off the truth by {figures[mode]['error_median_mm']:.2f} "
+              f"mm (median), {figures[mode]['error_max_mm']:.1f} mm at worst")
     print(f"{args.scenario}, {args.seconds:g} s: the run on mocap {runs['mocap']:.1f} s, on "
           f"markers (fast) {runs['aruco']:.1f} s: {out['run_ratio']:.2f}x (goal <= 2x)")
     if args.json:

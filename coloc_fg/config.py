@@ -169,7 +169,8 @@ class ExperimentConfig:
     headset: HeadsetModel = field(default_factory=_lab_headset)
     mocap: MocapModel = field(default_factory=MocapModel)
     #: what measures the users: ``mocap`` (a rigid body on each headset, :attr:`mocap`) or
-    #: ``aruco`` (a camera on each headset seeing printed markers in the room, :attr:`aruco`)
+    #: ``aruco`` (printed markers and cameras, :attr:`aruco`: a camera on each headset seeing
+    #: markers in the room, or cameras in the room seeing a cube on each headset)
     reference: Literal["mocap", "aruco"] = "mocap"
     aruco: ArucoModel = field(default_factory=ArucoModel)
     walk: WalkParams = field(default_factory=_guided_walk)
@@ -224,6 +225,10 @@ class ExperimentConfig:
                 self.aruco.layout.build()
             except ConfigError as exc:
                 raise ValueError(f"aruco.layout: {exc}") from None
+            if self.aruco.setup == "room_cameras":  # every user's cube has its ids
+                users = max((s.users for s in self.scenarios if s.name == "multi_user"),
+                            default=1)
+                self.aruco.cube.layout(users - 1)
 
     @property
     def reference_model(self) -> MocapModel | ArucoModel:

@@ -120,7 +120,9 @@ def transform_points(poses: ArrayLike, points: ArrayLike) -> FloatArray:
     return np.einsum("...ij,...j->...i", poses[..., :3, :3], points) + poses[..., :3, 3]
 
 
-def _skew(v: FloatArray) -> FloatArray:
+def skew(v: ArrayLike) -> FloatArray:
+    """Cross-product matrices (..., 3, 3) of vectors (..., 3): ``skew(a) @ b == a x b``."""
+    v = np.asarray(v, dtype=float)
     out = np.zeros((*v.shape[:-1], 3, 3))
     out[..., 0, 1] = -v[..., 2]
     out[..., 0, 2] = v[..., 1]
@@ -148,7 +150,7 @@ def exp(xi: ArrayLike) -> FloatArray:
     rot = Rotation.from_rotvec(flat).as_matrix().reshape(*omega.shape[:-1], 3, 3)
     theta = np.linalg.norm(omega, axis=-1)
     a, b = _left_jacobian_coeffs(theta)
-    w = _skew(omega)
+    w = skew(omega)
     v = np.eye(3) + a[..., None, None] * w + b[..., None, None] * (w @ w)
     return make_pose(rot, np.einsum("...ij,...j->...i", v, rho))
 
@@ -167,7 +169,7 @@ def log(poses: ArrayLike) -> FloatArray:
         1.0 / 12.0 + theta**2 / 720.0,
         (1.0 - (t * np.sin(t)) / (2.0 * (1.0 - np.cos(t)))) / t**2,
     )
-    w = _skew(omega)
+    w = skew(omega)
     v_inv = np.eye(3) - 0.5 * w + c[..., None, None] * (w @ w)
     rho = np.einsum("...ij,...j->...i", v_inv, poses[..., :3, 3])
     return np.concatenate([omega, rho], axis=-1)

@@ -93,10 +93,8 @@ def pose_covariance(world_points: FloatArray, world_T_camera: FloatArray, camera
                                camera.distortion)
     d_pixel_d_point = jac[:, 3:6].reshape(-1, 2, 3)
     p = geo.transform_points(camera_T_world, pts)
-    hat = np.zeros((len(p), 3, 3))
-    hat[:, 0, 1], hat[:, 0, 2], hat[:, 1, 2] = -p[:, 2], p[:, 1], -p[:, 0]
-    hat[:, 1, 0], hat[:, 2, 0], hat[:, 2, 1] = p[:, 2], -p[:, 1], p[:, 0]
-    d_point = np.concatenate([hat, np.broadcast_to(-np.eye(3), (len(p), 3, 3))], axis=2)
+    d_point = np.concatenate([geo.skew(p), np.broadcast_to(-np.eye(3), (len(p), 3, 3))],
+                             axis=2)
     J = np.einsum("kij,kjl->kil", d_pixel_d_point, d_point).reshape(-1, 6)
     cov = np.linalg.pinv(J.T @ J) * sigma_px ** 2
     # the tangent's translation is in the camera frame: rotated to the world

@@ -4,7 +4,9 @@ The second kind of :class:`~coloc_fg.reference.ReferenceStream`. Its *body* is t
 the headset (``headset_camera`` setup): each image whose markers give a pose
 (:func:`~coloc_fg.aruco.pose.camera_pose`) is a measurement of ``world_T_camera``, and the
 calibrated offset is ``camera_T_eye`` (the inverse of the camera's offset from the eye,
-``eye_T_camera``), so everything that consumes mocap consumes it unchanged.
+``eye_T_camera``), so everything that consumes mocap consumes it unchanged. With fixed
+cameras in the room (``room_cameras``) the body is the cube of markers on the headset, its
+pose fused from the cameras' (:mod:`coloc_fg.aruco.fusion`), the offset ``cube_T_eye``.
 """
 
 from __future__ import annotations
@@ -19,13 +21,13 @@ from ..reference import ReferenceStream
 
 @dataclass(frozen=True)
 class MarkerStream(ReferenceStream):
-    """The camera's poses as a client receives them; NaN where an image gave none."""
+    """The body's poses as a client receives them; NaN where an image gave none."""
 
     body: str
     capture_stamps: FloatArray  #: exposure mid-points, on the camera's clock [s]
     arrival_stamps: FloatArray  #: on the headset clock [s], non-decreasing
-    world_T_body: FloatArray  #: ``world_T_camera``
-    markers: np.ndarray  #: (N,) markers of the layout seen in each image
+    world_T_body: FloatArray  #: ``world_T_camera`` (``room_cameras``: the cube's)
+    markers: np.ndarray  #: (N,) markers the pose of each image (set) rests on
     ambiguous: np.ndarray  #: (N,) one marker whose planar flip could not be resolved
     reprojection_px: FloatArray  #: (N,) RMS corner reprojection error of the pose
     #: (N,) the largest sigma of the pose's position from the PnP Jacobian [m] (inf: none)

@@ -1,5 +1,7 @@
-"""A camera on the headset that sees printed markers in the room (the ``headset_camera``
-setup), as a client receives its poses.
+"""Cameras and printed markers as the reference, as a client receives their poses: a camera
+on the headset that sees markers in the room (the ``headset_camera`` setup, below), or fixed
+cameras in the room that see a cube of markers on each headset (``room_cameras``,
+:mod:`coloc_fg.sim.room_cameras`; the same camera model and modes).
 
 The camera sits at a fixed, unknown offset from the eye, ``eye_T_camera`` (OpenCV's axes: x
 right, y down, z forward; by default 6 cm ahead of the eye centre and 2 cm up, looking 10
@@ -40,10 +42,12 @@ from ..aruco.stream import MarkerStream
 from ..clock import ClockModel
 from ..errors import ConfigError
 from .capture import arrival_times, capture_times
-from .detection_model import DetectionModel, FastDetector
+from .detection_model import DetectionModel, FastDetector, image_motion
 from .render import Lighting, MarkerRenderer
+from .room_cameras import CameraRig, MarkerCube, RoomCameras, RoomObserver, Sighting
 
 FloatArray = geo.FloatArray
+SETUPS = ("headset_camera", "room_cameras")
 
 #: OpenCV's camera axes in the eye's (x forward, y left, z up): x right, y down, z forward
 EYE_R_OPENCV = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
@@ -66,9 +70,15 @@ class LayoutSpec:
 
 @dataclass(frozen=True)
 class ArucoModel:
-    """Parameters of the headset camera and the markers [m, s, ms, deg, px]."""
+    """Parameters of the cameras and the markers [m, s, ms, deg, px].
 
-    setup: Literal["headset_camera"] = "headset_camera"
+    ``setup``: ``headset_camera`` (a camera on each headset, ``offset_*``; the room's markers,
+    ``layout``) or ``room_cameras`` (fixed cameras, ``room``, that see a cube of markers on
+    each headset, ``cube``; :mod:`coloc_fg.sim.room_cameras`). The camera model (``rate_hz``
+    to ``clock_drift_ppm``) is either setup's cameras'.
+    """
+
+    setup: Literal["headset_camera", "room_cameras"] = "headset_camera"
     mode: Literal["fast", "rendered"] = "fast"
     rate_hz: float = 30.0
     width: int = 1280
@@ -89,12 +99,13 @@ class ArucoModel:
     pose_limits: PoseLimits = field(default_factory=PoseLimits)
     layout: LayoutSpec = field(default_factory=LayoutSpec)
     detection: DetectionModel = field(default_factory=DetectionModel)
+    room: RoomCameras = field(default_factory=RoomCameras)  #: room_cameras: where they are
+    cube: MarkerCube = field(default_factory=MarkerCube)  #: room_cameras: on each headset
 
     def __post_init__(self) -> None:
-        if self.setup != "headset_camera" or self.mode not in ("fast", "rendered"):
-            raise ConfigError(f"ArucoModel: setup must be 'headset_camera' (room_cameras is "
-                              f"not built yet) and mode 'fast' or 'rendered', got "
-                              f"{self.setup!r}, {self.mode!r}")
+        if self.setup not in SETUPS or self.mode not in ("fast", "rendered"):
+            raise ConfigError(f"ArucoModel: setup must be one of {', '.join(SETUPS)} and mode "
+                              f"'fast' or 'rendered', got {self.setup!r}, {self.mode!r}")
         if not 1.0 <= self.rate_hz <= 240.0:
             raise ConfigError(f"ArucoModel.rate_hz must be in [1, 240], got {self.rate_hz}")
         if not (64 <= self.width <= 8192 and 64 <= self.height <= 8192):
@@ -123,8 +134,16 @@ class ArucoModel:
         """Camera clock minus headset clock over the headset's time (epoch 0)."""
         return ClockModel(self.clock_offset_s, self.clock_drift_ppm, 0.0)
 
+    @property
+    def body(self) -> str:
+        """What the reference measures on a headset: its ``camera`` or its ``cube``."""
+        return "camera" if self.setup == "headset_camera" else "cube"
+
     def draw_offset(self, rng: np.random.Generator) -> FloatArray:
-        """A user's ``camera_T_eye`` (4, 4): the inverse of the camera's ``eye_T_camera``."""
+        """A user's ``camera_T_eye`` (4, 4): the inverse of the camera's ``eye_T_camera``
+        (``room_cameras``: the cube's ``cube_T_eye``)."""
+        if self.setup == "room_cameras":
+            return self.cube.draw_offset(rng, self.offset_pos_spread_m, self.offset_rot_deg)
         tilt = Rotation.from_euler("y", self.offset_pitch_deg, degrees=True).as_matrix()
         spread = Rotation.from_rotvec(rng.normal(0, np.radians(self.offset_rot_deg), 3))
         pos = np.asarray(self.offset_pos_m) + rng.normal(0, self.offset_pos_spread_m, 3)
@@ -132,68 +151,81 @@ class ArucoModel:
         return geo.inverse(eye_T_camera)
 
 
-def _image_motion(camera: Camera, layout: MarkerLayout, start: FloatArray, end: FloatArray
-                  ) -> FloatArray:
-    """(M, 2) each marker centre's image motion between two ``camera_T_world`` [px]
-    (zero for a marker behind the camera at either instant)."""
-    centres = layout.world_T_marker[:, :3, 3]
-    a, b = geo.transform_points(start, centres), geo.transform_points(end, centres)
-    ok = (a[:, 2] > 0.05) & (b[:, 2] > 0.05)
-    motion = np.zeros((len(centres), 2))
-    if ok.any():
-        motion[ok] = camera.project(b[ok]) - camera.project(a[ok])
-    return motion
+class _HeadsetObserver:
+    """The headset camera on the room's markers, image after image."""
+
+    def __init__(self, model: ArucoModel, camera: Camera, layout: MarkerLayout,
+                 world_T_camera: FloatArray, start: FloatArray, end: FloatArray):
+        self.camera, self.layout, self.mode = camera, layout, model.mode
+        self.camera_T_world = geo.inverse(world_T_camera)
+        self.start, self.end = geo.inverse(start), geo.inverse(end)
+        if model.mode == "rendered":
+            self.renderer = MarkerRenderer(camera, layout, Lighting(pixel_noise=model.pixel_noise))
+            self.detector = make_detector(layout.dictionary)
+        else:
+            self.fast = FastDetector(camera, layout, model.detection)
+        self.tracker = PoseTracker(layout, camera, model.pose_limits)
+
+    def observe(self, i: int, stamp: float, rng: np.random.Generator) -> Sighting:
+        motion = image_motion(self.camera, self.layout, self.start[i], self.end[i])
+        if self.mode == "rendered":
+            det = detect_markers(self.renderer.render(self.camera_T_world[i], motion, rng),
+                                 self.detector)
+        else:
+            det = self.fast.detect(self.camera_T_world[i], motion, rng)
+        pose = self.tracker.update(stamp, det)
+        return Sighting(pose.world_T_camera, pose.markers, pose.ambiguous, pose.reprojection_px,
+                        pose.position_sigma_m)
 
 
 def simulate_aruco(
     stamps: FloatArray,
     world_T_eye: Callable[[FloatArray], FloatArray],
-    camera_T_eye: FloatArray,
+    body_T_eye: FloatArray,
     model: ArucoModel,
     rng: np.random.Generator,
     body: str = "camera",
     layout: MarkerLayout | None = None,
+    rig: CameraRig | None = None,
+    user: int = 0,
 ) -> MarkerStream:
-    """The camera's poses from the markers it sees over the span of ``stamps``.
+    """The reference body's poses from the markers the cameras see over the span of
+    ``stamps``: the headset camera's (``camera_T_eye`` as ``body_T_eye``; ``layout``: the
+    room's markers, by default ``model.layout``'s) or the cube's on user ``user``'s headset
+    (``room_cameras``: ``cube_T_eye``; ``rig``: the room cameras, by default
+    ``model.room``'s exactly calibrated).
 
     ``world_T_eye`` maps capture times [s, headset clock] to the eye's true poses.
     """
-    layout = layout if layout is not None else model.layout.build()
     camera = model.camera()
     capture = capture_times(stamps[0], stamps[-1], model.rate_hz, rng)
     half = model.exposure_ms / 2000.0
-    eye_T_camera = geo.inverse(camera_T_eye)
+    eye_T_body = geo.inverse(body_T_eye)
     t_lo = np.maximum(capture - half, stamps[0])
     t_hi = np.minimum(capture + half, stamps[-1])
-    camera_T_world = geo.inverse(world_T_eye(capture) @ eye_T_camera)
-    start = geo.inverse(world_T_eye(t_lo) @ eye_T_camera)
-    end = geo.inverse(world_T_eye(t_hi) @ eye_T_camera)
+    poses_at = [world_T_eye(t) @ eye_T_body for t in (capture, t_lo, t_hi)]
+    observer: _HeadsetObserver | RoomObserver
+    if model.setup == "room_cameras":
+        rig = rig if rig is not None else model.room.build(model.layout.side_m)
+        observer = RoomObserver(rig, model.cube.layout(user), camera, model.mode,
+                                model.pose_limits, model.detection, model.pixel_noise,
+                                *poses_at)
+    else:
+        layout = layout if layout is not None else model.layout.build()
+        observer = _HeadsetObserver(model, camera, layout, *poses_at)
     n = len(capture)
     poses = np.full((n, 4, 4), np.nan)
     markers = np.zeros(n, int)
     ambiguous = np.zeros(n, bool)
     rms = np.full(n, np.nan)
     sigma = np.full(n, np.inf)
-    if model.mode == "rendered":
-        renderer = MarkerRenderer(camera, layout, Lighting(pixel_noise=model.pixel_noise))
-        detector = make_detector(layout.dictionary)
-    else:
-        fast = FastDetector(camera, layout, model.detection)
-    tracker = PoseTracker(layout, camera, model.pose_limits)
     frame_rngs = rng.spawn(n) if model.mode == "rendered" else None
     for i in range(n):
-        motion = _image_motion(camera, layout, start[i], end[i])
-        if frame_rngs is not None:
-            image = renderer.render(camera_T_world[i], motion, frame_rngs[i])
-            det = detect_markers(image, detector)
-        else:
-            det = fast.detect(camera_T_world[i], motion, rng)
-        pose = tracker.update(capture[i], det)
-        markers[i], ambiguous[i], rms[i] = pose.markers, pose.ambiguous, pose.reprojection_px
-        sigma[i] = pose.position_sigma_m
-        if pose.world_T_camera is not None:
-            poses[i] = pose.world_T_camera
+        seen = observer.observe(i, capture[i], rng if frame_rngs is None else frame_rngs[i])
+        markers[i], ambiguous[i], rms[i] = seen.markers, seen.ambiguous, seen.reprojection_px
+        sigma[i] = seen.position_sigma_m
+        if seen.world_T_body is not None:
+            poses[i] = seen.world_T_body
     arrival = arrival_times(capture, model.latency_ms, model.latency_jitter_ms, rng)
     return MarkerStream(body, capture + model.clock.offset_at(capture), arrival, poses,
                         markers, ambiguous, rms, sigma)
-

@@ -128,6 +128,19 @@ def project_layout(camera: Camera, layout: MarkerLayout, camera_T_world: FloatAr
                      np.sqrt(np.maximum(1.0 - c ** 2, 0.0)) / np.maximum(c, 1e-3), inside)
 
 
+def image_motion(camera: Camera, layout: MarkerLayout, start: FloatArray, end: FloatArray
+                  ) -> FloatArray:
+    """(M, 2) each marker centre's image motion between two ``camera_T_world`` [px]
+    (zero for a marker behind the camera at either instant)."""
+    centres = layout.world_T_marker[:, :3, 3]
+    a, b = geo.transform_points(start, centres), geo.transform_points(end, centres)
+    ok = (a[:, 2] > 0.05) & (b[:, 2] > 0.05)
+    motion = np.zeros((len(centres), 2))
+    if ok.any():
+        motion[ok] = camera.project(b[ok]) - camera.project(a[ok])
+    return motion
+
+
 def split_affine(corners: FloatArray, errors: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Corner errors (K, 4, 2) split into what an affine map of each quad (K, 4, 2) could
     make (6 of the 8 directions) and the rest (the projective part)."""

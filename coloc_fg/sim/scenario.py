@@ -38,6 +38,9 @@ RECORDED = "recorded"
 MAX_FRAMES = 5_000_000  #: users x frames of one run (about 1.2 kB of arrays each)
 MAX_COUNT = 1000  #: repetitions, cycles of one run; users at most 100
 _SEED_INDEX = {name: i for i, name in enumerate((*SCENARIOS, CALIBRATION, RECORDED))}
+#: the room cameras' calibration errors depend on the seed only: the lab's cameras are the
+#: same in every run and calibration recording of a seed
+_ROOM_SEED_INDEX = len(_SEED_INDEX)
 FloatArray = geo.FloatArray
 
 
@@ -54,8 +57,8 @@ class SimConfig:
     walk: WalkParams = field(default_factory=WalkParams)
     headset: HeadsetModel = field(default_factory=HeadsetModel)
     mocap: MocapModel = field(default_factory=MocapModel)
-    #: what measures the users: ``mocap`` (a rigid body on the headset) or ``aruco`` (a
-    #: camera on the headset seeing markers in the room, :attr:`aruco`)
+    #: what measures the users: ``mocap`` (a rigid body on the headset) or ``aruco`` (printed
+    #: markers and cameras, :attr:`aruco`: a camera on each headset, or cameras in the room)
     reference: Literal["mocap", "aruco"] = "mocap"
     aruco: ArucoModel = field(default_factory=ArucoModel)
     #: ``recorded``: the head's motion (``world_T_head``, internal axes, taken as the eye),
@@ -191,7 +194,9 @@ def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 
     stamps = np.arange(int(round(duration * cfg.rate_hz)) + 1) / cfg.rate_hz
     fist = np.array([b for b in bumps if b <= stamps[-1]])
 
-    layout = cfg.aruco.layout.build() if cfg.reference == "aruco" else None
+    markers = cfg.aruco if cfg.reference == "aruco" else None
+    room = markers is not None and markers.setup == "room_cameras"
+    layout = markers.layout.build() if markers is not None and not room else None
     walk = cfg.walk
     if name == CALIBRATION:
         walk = WalkParams(**{**walk.__dict__, **CALIBRATION_LOOK})
@@ -223,9 +228,10 @@ def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 
         )
         headset = simulate_headset(stamps, body.world_T_eye, body.world_T_lhand,
                                    body.world_T_rhand, cfg.headset, rng)
-        if cfg.reference == "aruco":
-            reference = simulate_aruco(stamps, body.eye_at, offset, cfg.aruco, rng,
-                                       body=f"user{i + 1}_camera", layout=layout)
+        if markers is not None:
+            reference = simulate_aruco(stamps, body.eye_at, offset, markers, rng,
+                                       body=f"user{i + 1}_{markers.body}", layout=layout,
+                                       rig=rig, user=i)
         else:
             reference = simulate_mocap(stamps, body.eye_at, offset, cfg.mocap, rng,
                                        body=f"user{i + 1}")
@@ -234,6 +240,12 @@ def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 
     # every user draws from a generator of its own, so they can be made in parallel: numpy
     # releases the GIL on large arrays, and the result does not depend on the order
     user_seqs = ss.spawn(n_users + 1)[1:]
+    rig = None
+    if markers is not None and room:
+        for i in range(n_users):  # every user's cube ids exist
+            markers.cube.layout(i)
+        rig = markers.room.build(markers.layout.side_m,
+                                 np.random.default_rng([seed, _ROOM_SEED_INDEX]))
     workers = min(n_users, workers or os.cpu_count() or 1)
     if workers > 1:
         with ThreadPoolExecutor(workers) as pool:

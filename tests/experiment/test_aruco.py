@@ -50,6 +50,12 @@ def result():
 def test_every_strategy_runs_on_markers_and_smoothed_leads(result):
     """On markers as on mocap: smoothed keeps the users co-located without a visible jump,
     and closer than the paper's threshold re-alignment."""
+    assert_smoothed_leads(result)
+
+
+def assert_smoothed_leads(result):
+    """Every strategy scores on SMALL's runs; smoothed within 1.5 cm without a visible jump
+    and at least twice as close as threshold; the paper's calibration within 1 cm."""
     rows = {(r.scenario, r.user, r.strategy, r.metric): r.value for r in result.rows}
     for scenario, user in (("patrol", "user1"), ("multi_user", "user1"),
                            ("multi_user", "user2")):
