@@ -87,10 +87,10 @@ def main() -> None:
            "run_ratio": runs["aruco"] / runs["mocap"],
            **{f"{mode}_error_{k}_mm": figures[mode][f"error_{k}_mm"]
               for mode in figures for k in ("median", "max")}}
-    setup = cfg.aruco.setup
-    images = len(cfg.aruco.room.positions(cfg.aruco.layout.side_m)) \
-        if setup == "room_cameras" else 1
-    size = f"{cfg.aruco.width}x{cfg.aruco.height}"
+    aruco = load_config(args.config).aruco
+    setup = aruco.setup
+    images = len(aruco.room.positions(aruco.layout.side_m)) if setup == "room_cameras" else 1
+    size = f"{aruco.width}x{aruco.height}"
     print(f"{args.config.name} ({setup}), {args.scenario}, {args.seconds:g} s")
     print(f"rendered: {figures['rendered']['frames']} frames of "
           f"{size if images == 1 else f'{images} images of {size}'} in "

@@ -220,15 +220,15 @@ class ExperimentConfig:
                                  "(the markers' noise depends on what the camera sees)")
             resolved.append(StrategySpec(s.name, s.label, to_plain(params)))
         object.__setattr__(self, "strategies", resolved)
-        if self.reference == "aruco":  # the layout's dictionary and ids (OpenCV's names)
-            try:
+        if self.reference == "aruco" and self.aruco.setup == "headset_camera":
+            try:  # the layout's dictionary and ids (OpenCV's names)
                 self.aruco.layout.build()
             except ConfigError as exc:
                 raise ValueError(f"aruco.layout: {exc}") from None
-            if self.aruco.setup == "room_cameras":  # every user's cube has its ids
-                users = max((s.users for s in self.scenarios if s.name == "multi_user"),
-                            default=1)
-                self.aruco.cube.layout(users - 1)
+        if self.reference == "aruco" and self.aruco.setup == "room_cameras":
+            # every user's cube has its ids (the room's markers are not used)
+            users = max((s.users for s in self.scenarios if s.name == "multi_user"), default=1)
+            self.aruco.cube.layout(users - 1)
 
     @property
     def reference_model(self) -> MocapModel | ArucoModel:

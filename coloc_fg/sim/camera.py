@@ -28,7 +28,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, get_args
 
 import numpy as np
 from scipy.spatial.transform import Rotation
@@ -47,7 +47,8 @@ from .render import Lighting, MarkerRenderer
 from .room_cameras import CameraRig, MarkerCube, RoomCameras, RoomObserver, Sighting
 
 FloatArray = geo.FloatArray
-SETUPS = ("headset_camera", "room_cameras")
+Setup = Literal["headset_camera", "room_cameras"]
+SETUPS: tuple[str, ...] = get_args(Setup)
 
 #: OpenCV's camera axes in the eye's (x forward, y left, z up): x right, y down, z forward
 EYE_R_OPENCV = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
@@ -78,7 +79,7 @@ class ArucoModel:
     to ``clock_drift_ppm``) is either setup's cameras'.
     """
 
-    setup: Literal["headset_camera", "room_cameras"] = "headset_camera"
+    setup: Setup = "headset_camera"
     mode: Literal["fast", "rendered"] = "fast"
     rate_hz: float = 30.0
     width: int = 1280

@@ -86,8 +86,8 @@ class UserTruth:
     world_T_eye: Trajectory
     world_T_lhand: Trajectory
     world_T_rhand: Trajectory
-    #: the reference body's fixed offset to the eye centre (the mocap rigid body's, or the
-    #: headset camera's ``camera_T_eye``)
+    #: the reference body's fixed offset to the eye centre (the mocap rigid body's, the
+    #: headset camera's ``camera_T_eye`` or the marker cube's ``cube_T_eye``)
     body_T_eye: FloatArray
     eye_height_m: float
 
@@ -197,6 +197,12 @@ def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 
     markers = cfg.aruco if cfg.reference == "aruco" else None
     room = markers is not None and markers.setup == "room_cameras"
     layout = markers.layout.build() if markers is not None and not room else None
+    rig = None
+    if room:
+        for i in range(n_users):  # every user's cube has its ids, before any is simulated
+            markers.cube.layout(i)
+        rig = markers.room.build(markers.layout.side_m,
+                                 np.random.default_rng([seed, _ROOM_SEED_INDEX]))
     walk = cfg.walk
     if name == CALIBRATION:
         walk = WalkParams(**{**walk.__dict__, **CALIBRATION_LOOK})
@@ -240,12 +246,6 @@ def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 
     # every user draws from a generator of its own, so they can be made in parallel: numpy
     # releases the GIL on large arrays, and the result does not depend on the order
     user_seqs = ss.spawn(n_users + 1)[1:]
-    rig = None
-    if markers is not None and room:
-        for i in range(n_users):  # every user's cube ids exist
-            markers.cube.layout(i)
-        rig = markers.room.build(markers.layout.side_m,
-                                 np.random.default_rng([seed, _ROOM_SEED_INDEX]))
     workers = min(n_users, workers or os.cpu_count() or 1)
     if workers > 1:
         with ThreadPoolExecutor(workers) as pool:

@@ -35,9 +35,9 @@ def test_bad_settings_name_the_key(override, message):
 
 
 def test_every_strategy_runs_and_smoothed_leads():
-    """As with the headset camera, with the config's 60 s calibration recordings (on 30 s
-    ones a user's clock offset once came out 145 ms off: the cube's orientation, which the
-    offset is found from, is noisy, and every missing image set cuts 0.5 s out of the
-    comparison)."""
+    """As with the headset camera, with the config's 60 s calibration recordings (on SMALL's
+    30 s ones multi-user's user 1 clock offset comes out 45 ms off and smoothed 1.8 cm: the
+    cube's orientation, which the offset is found from, is noisy, and every missing image set
+    cuts 0.5 s out of the comparison)."""
     result = run_experiment(load_config(CONFIG, [*SMALL, "calibration.duration_s=60"]))
     assert_smoothed_leads(result)

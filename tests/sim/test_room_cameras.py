@@ -1,7 +1,5 @@
 """Fixed cameras in the room seeing a cube of markers on each headset (room_cameras)."""
 
-import dataclasses
-
 import numpy as np
 import pytest
 
@@ -104,8 +102,8 @@ def test_the_same_seed_gives_the_same_motion_and_headset_as_mocap():
 
 def test_rendered_mode_agrees_with_the_fast_mode():
     """OpenCV's detector on rendered images of the cube from the four cameras, against the
-    fast mode on the same walk: poses as often, errors within a factor of 2.5 (measured on
-    this run: see the README)."""
+    fast mode on the same walk: poses as often (within 10 points), median errors within a
+    factor of 2.5 (the README's benchmark compares the two on a 60 s patrol)."""
     exact_rig = RoomCameras(pose_error_m=0.0, pose_error_deg=0.0)
     fast = _run("circle", 6.0, room=exact_rig).users[0]
     rendered = _run("circle", 6.0, room=exact_rig, mode="rendered").users[0]
@@ -116,15 +114,12 @@ def test_rendered_mode_agrees_with_the_fast_mode():
     assert median_r < 0.005 and median_f / 2.5 < median_r < 2.5 * median_f
 
 
-@pytest.mark.parametrize("change, message", [
-    ({"room": {"pose_error_m": -1.0}}, "pose_error_m"),
-    ({"room": {"positions_m": ((0.0, 0.0, 1.25),)}}, "cannot look at aim_m"),
-    ({"cube": {"first_id": -1}}, "first_id"),
+@pytest.mark.parametrize("kind, change, message", [
+    (RoomCameras, {"pose_error_m": -1.0}, "pose_error_m"),
+    (RoomCameras, {"positions_m": ((0.0, 0.0, 1.25),)}, "cannot look at aim_m"),
+    (MarkerCube, {"first_id": -1}, "first_id"),
+    (MarkerCube, {"size_m": 0.005, "cube_m": 0.1}, "size_m"),
 ])
-def test_bad_models(change, message):
+def test_bad_parts(kind, change, message):
     with pytest.raises(ConfigError, match=message):
-        for key, value in change.items():
-            if isinstance(value, dict):
-                kind = {"room": RoomCameras, "cube": MarkerCube}[key]
-                value = kind(**value)
-            dataclasses.replace(ArucoModel(), **{key: value})
+        kind(**change)
