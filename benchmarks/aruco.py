@@ -1,7 +1,8 @@
 """What markers cost: rendered frames per second per core at 1280x960 with OpenCV's detector
 (goal: at least 50), the fast mode's speed-up over it (goal: at least 100x), and a run of
 configs/aruco.yaml in the fast mode against the same run on mocap (goal: at most 2x); with
-each mode, how far its poses are off the truth (median and worst).
+each mode, how far its poses are off the truth (median and worst); and what each strategy
+adds to the run on markers (the run with that strategy alone, the same simulation).
 
     python benchmarks/aruco.py [--json] [--scenario patrol] [--seconds 60] [--config FILE]
 
@@ -15,6 +16,7 @@ noisy: compare figures from one run.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import time
 from pathlib import Path
@@ -81,12 +83,16 @@ def main() -> None:
     for reference in ("mocap", "aruco"):
         cfg = load_config(args.config, [*base, f"reference={reference}"])
         runs[reference] = _time(lambda cfg=cfg: run_experiment(cfg))
+    aruco_cfg = load_config(args.config, [*base, "reference=aruco"])
+    alone = {s.column: _time(lambda s=s: run_experiment(dataclasses.replace(
+        aruco_cfg, strategies=[s]))) for s in aruco_cfg.strategies}
     out = {"rendered_frames_per_s_per_core": figures["rendered"]["frames_per_s"],
            "fast_frames_per_s_per_core": figures["fast"]["frames_per_s"],
            "fast_speedup": speedup, "run_mocap_s": runs["mocap"], "run_aruco_s": runs["aruco"],
            "run_ratio": runs["aruco"] / runs["mocap"],
            **{f"{mode}_error_{k}_mm": figures[mode][f"error_{k}_mm"]
-              for mode in figures for k in ("median", "max")}}
+              for mode in figures for k in ("median", "max")},
+           **{f"run_aruco_{column}_alone_s": t for column, t in alone.items()}}
     aruco = load_config(args.config).aruco
     setup = aruco.setup
     images = len(aruco.room.positions(aruco.layout.side_m)) if setup == "room_cameras" else 1
@@ -103,6 +109,8 @@ def main() -> None:
               f"mm (median), {figures[mode]['error_max_mm']:.1f} mm at worst")
     print(f"{args.scenario}, {args.seconds:g} s: the run on mocap {runs['mocap']:.1f} s, on "
           f"markers (fast) {runs['aruco']:.1f} s: {out['run_ratio']:.2f}x (goal <= 2x)")
+    print("each strategy alone on markers: " + ", ".join(f"{c} {t:.1f} s"
+                                                         for c, t in alone.items()))
     if args.json:
         print(json.dumps(out))
 

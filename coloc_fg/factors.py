@@ -16,13 +16,29 @@ class RobustLoss(enum.StrEnum):
     CAUCHY = "cauchy"  #: redescending: far outliers lose nearly all weight
 
 
+#: the losses' scales (in sigmas of the whitened error's norm)
+_SCALE = {RobustLoss.HUBER: 1.345, RobustLoss.CAUCHY: 1.0}
+
+
+def robust_weights(loss: RobustLoss, whitened_norm: np.ndarray) -> np.ndarray:
+    """The weights gtsam's M-estimator for ``loss`` gives errors of these whitened norms
+    (what its robust noise model scales an error and its Jacobian by the square root of):
+    for factors that whiten and weigh several errors themselves."""
+    k = _SCALE[RobustLoss(loss)]
+    n = np.asarray(whitened_norm, dtype=float)
+    if loss == RobustLoss.HUBER:
+        return np.where(n <= k, 1.0, k / np.maximum(n, k))
+    return 1.0 / (1.0 + (n / k) ** 2)
+
+
 def robust_noise(loss: RobustLoss, covariance_or_sigmas: np.ndarray):
     """A gtsam robust noise model: ``loss`` on a Gaussian of the given covariance (a matrix)
     or sigmas (a vector)."""
     import gtsam
 
-    est = (gtsam.noiseModel.mEstimator.Huber.Create(1.345) if loss == RobustLoss.HUBER
-           else gtsam.noiseModel.mEstimator.Cauchy.Create(1.0))
+    k = _SCALE[RobustLoss(loss)]
+    est = (gtsam.noiseModel.mEstimator.Huber.Create(k) if loss == RobustLoss.HUBER
+           else gtsam.noiseModel.mEstimator.Cauchy.Create(k))
     m = np.asarray(covariance_or_sigmas, dtype=float)
     base = (gtsam.noiseModel.Gaussian.Covariance(m) if m.ndim == 2
             else gtsam.noiseModel.Diagonal.Sigmas(m))

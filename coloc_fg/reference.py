@@ -21,6 +21,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from .corners import Corners
 from .geometry import FloatArray
 from .trajectory import Trajectory
 
@@ -28,19 +29,22 @@ from .trajectory import Trajectory
 @dataclass(frozen=True)
 class ReferenceSamples:
     """Measurements as received, in arrival order: capture stamp (reference clock), arrival
-    stamp (headset clock), the body's world pose and the eye pose it implies."""
+    stamp (headset clock), the body's world pose and the eye pose it implies; for a marker
+    reference, the corners each pose rests on (:mod:`coloc_fg.corners`; None for others)."""
 
     capture_stamps: FloatArray
     arrival_stamps: FloatArray
     world_T_body: FloatArray
     world_T_eye: FloatArray
+    corners: Corners | None = None
 
     def __len__(self) -> int:
         return len(self.arrival_stamps)
 
     def __getitem__(self, index: slice) -> ReferenceSamples:
         return ReferenceSamples(self.capture_stamps[index], self.arrival_stamps[index],
-                                self.world_T_body[index], self.world_T_eye[index])
+                                self.world_T_body[index], self.world_T_eye[index],
+                                None if self.corners is None else self.corners.take(index))
 
     @classmethod
     def empty(cls) -> ReferenceSamples:

@@ -24,6 +24,9 @@ strategies:
   - name: smoothed
     label: smoothed_kf
     params: {backend: filterpy_kf}
+  - name: smoothed                    # the markers' corners in the graph instead of poses
+    label: smoothed_corners
+    params: {backend: gtsam_fixed_lag, backend_params: {factors: corners}}
 
 walk:
   speed_mps: 0.6

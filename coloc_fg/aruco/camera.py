@@ -65,6 +65,22 @@ class Camera:
                                   self.distortion)
         return px.reshape(*pts.shape[:-1], 2)
 
+    def normalise(self, pixels: FloatArray) -> FloatArray:
+        """Where pixels (..., 2) lie on the normalised image plane (x/z, y/z), undistorted
+        (OpenCV's iteration run to 1e-12, not its default five steps)."""
+        import cv2
+
+        px = np.asarray(pixels, float)
+        criteria = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-12)
+        flat = cv2.undistortPoints(px.reshape(-1, 1, 2), self.camera_matrix, self.distortion,
+                                   None, None, None, criteria)
+        return flat.reshape(px.shape)
+
+    @property
+    def focal_px(self) -> FloatArray:
+        """(fx, fy) [px]."""
+        return self.camera_matrix[[0, 1], [0, 1]]
+
 
 def read_camera(path: str | Path) -> Camera:
     """A camera file in OpenCV's FileStorage format (see the module docstring)."""

@@ -26,6 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..corners import Corners
 from ..errors import FormatError
 from ..io._text import numbered_rows, parse_floats, read_text
 from .camera import read_camera
@@ -119,6 +120,7 @@ def read_aruco_frames(path: str | Path, camera: str, layout: str, stamps: str | 
     detector = make_detector(markers.dictionary)
     tracker = PoseTracker(markers, cam, PoseLimits(min_markers=min_markers))
     capture, poses, seen, ambiguous, rms, sigma = [], [], [], [], [], []
+    views: list[tuple[np.ndarray, np.ndarray] | None] = []
     last = -np.inf
     for t, image in _frames(p, stamps):
         if not t > last:
@@ -135,8 +137,11 @@ def read_aruco_frames(path: str | Path, camera: str, layout: str, stamps: str | 
         ambiguous.append(pose.ambiguous)
         rms.append(pose.reprojection_px)
         sigma.append(pose.position_sigma_m)
+        views.append(None if pose.world_T_camera is None
+                     else (pose.world_points, cam.normalise(pose.image_points)))
     if not capture:
         raise FormatError(p, "no frames")
     stamps_s = np.array(capture)
     return MarkerStream("camera", stamps_s, stamps_s + latency_ms / 1000.0, np.array(poses),
-                        np.array(seen), np.array(ambiguous), np.array(rms), np.array(sigma))
+                        np.array(seen), np.array(ambiguous), np.array(rms), np.array(sigma),
+                        Corners.from_images(views, cam.focal_px))

@@ -67,6 +67,10 @@ class CameraPose:
     #: (6, 6) covariance of the pose in its tangent (rx, ry, rz, tx, ty, tz; rotation in the
     #: camera frame, translation in the world) from the PnP Jacobian; None without a pose
     covariance: FloatArray | None = None
+    #: the corners it rests on: their world points (K, 3) [m] and where the image has them
+    #: (K, 2) [px]; None without a pose
+    world_points: FloatArray | None = None
+    image_points: FloatArray | None = None
 
     @property
     def position_sigma_m(self) -> float:
@@ -131,9 +135,10 @@ def _lone_marker(detections: Detections, row: int, layout: MarkerLayout, camera:
     if previous is None and mp.ambiguity > limits.max_ambiguity:
         return CameraPose(None, 1, float("nan"), True)
     rms = float(mp.reprojection_px[k])
-    cov = pose_covariance(layout.world_corners()[row], candidates[k], camera,
-                          _noise_px(4 * rms ** 2, 4))
-    return _gated(CameraPose(candidates[k], 1, rms, False, cov), limits)
+    world = layout.world_corners()[row]
+    cov = pose_covariance(world, candidates[k], camera, _noise_px(4 * rms ** 2, 4))
+    return _gated(CameraPose(candidates[k], 1, rms, False, cov, world,
+                             detections.corners[0].reshape(4, 2)), limits)
 
 
 def camera_pose(detections: Detections, layout: MarkerLayout, camera: Camera,
@@ -175,7 +180,7 @@ def camera_pose(detections: Detections, layout: MarkerLayout, camera: Camera,
     rms = float(np.sqrt(sq.mean()))
     world_T_camera = geo.inverse(pose_of(rvec, tvec))
     cov = pose_covariance(obj, world_T_camera, camera, _noise_px(float(sq.sum()), sq.size))
-    return _gated(CameraPose(world_T_camera, len(keep), rms, False, cov), limits)
+    return _gated(CameraPose(world_T_camera, len(keep), rms, False, cov, obj, img), limits)
 
 
 class PoseTracker:

@@ -11,12 +11,14 @@ pose fused from the cameras' (:mod:`coloc_fg.aruco.fusion`), the offset ``cube_T
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 import numpy as np
 
+from ..corners import Corners
 from ..geometry import FloatArray
-from ..reference import ReferenceStream
+from ..reference import ReferenceSamples, ReferenceStream
 
 
 @dataclass(frozen=True)
@@ -32,10 +34,24 @@ class MarkerStream(ReferenceStream):
     reprojection_px: FloatArray  #: (N,) RMS corner reprojection error of the pose
     #: (N,) the largest sigma of the pose's position from the PnP Jacobian [m] (inf: none)
     position_sigma_m: FloatArray
+    #: the corners each pose rests on (the headset camera's; None: not kept, as for the
+    #: room cameras, whose poses are fused from several cameras')
+    corners: Corners | None = None
 
     kind = "aruco"
+
+    def __post_init__(self) -> None:
+        if self.corners is not None and len(self.corners) != len(self.capture_stamps):
+            raise ValueError(f"MarkerStream.corners: {len(self.corners)} rows for "
+                             f"{len(self.capture_stamps)} observations")
 
     @property
     def measured(self) -> np.ndarray:
         """Images whose markers gave a pose."""
         return np.isfinite(self.world_T_body[:, 0, 0])
+
+    def samples(self, body_T_eye: FloatArray) -> ReferenceSamples:
+        s = super().samples(body_T_eye)
+        if self.corners is None:
+            return s
+        return dataclasses.replace(s, corners=self.corners.take(self.measured))

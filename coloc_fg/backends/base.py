@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from typing import Any, ClassVar
 
 from ..clock import ClockModel
+from ..corners import CornerView
 from ..drift import DriftModel
 from ..geometry import FloatArray
 from .adaptive import NoiseEstimate
@@ -57,9 +58,16 @@ class Backend(ABC):
         """Every headset frame: its time [s] and the headset's own eye pose."""
 
     @abstractmethod
-    def add_observation(self, capture_t: float, world_T_body: FloatArray) -> None:
+    def add_observation(self, capture_t: float, world_T_body: FloatArray,
+                        corners: CornerView | None = None) -> None:
         """Every reference measurement as it arrives: its capture time (reference clock) and
-        the body pose it measured."""
+        the body pose it measured; and, to a backend whose :meth:`wants_corners` is true,
+        the corners a marker measurement rests on (:mod:`coloc_fg.corners`), where it has
+        them. A backend that never wants them may leave ``corners`` out of its signature."""
+
+    def wants_corners(self) -> bool:
+        """Does :meth:`add_observation` take a marker measurement's corners (default no)?"""
+        return False
 
     @abstractmethod
     def estimate(self) -> FloatArray | None:

@@ -13,11 +13,27 @@ stays flat however long the session runs. A relocalisation (``jump_after`` measu
 row beyond ``gate_sigma``) breaks the chain: the next keyframe starts a new segment without a
 between factor. Drift and measurement noise are re-estimated from the measurements as they
 come (``adaptive``, :mod:`.adaptive`).
+
+``factors: corners``: a marker measurement enters as its corners instead of its pose, one
+reprojection residual per corner (:mod:`.corner_factors`, pixel sigma ``corner_sigma_px``,
+the same robust loss, per corner), and each keyframe gets a prior that holds only its roll
+and pitch at zero.
+A level alignment cannot absorb an error in the camera's tilt as a pose's discarded roll and
+pitch do (0.05 degrees off moves a marker 3 m away by 2.6 mm), so the tilt of the calibrated
+``eye_T_camera`` is an unknown of the graph too (``refine_tilt``): a correction in the eye's
+frame, one state for the whole session kept in the smoother's window, free in roll and
+pitch within ``tilt_sigma_deg`` and held in yaw and position (which the drifting alignment
+would take up). So, for the same reason, is a correction of the calibrated clock offset
+(``refine_clock``, within ``clock_sigma_ms``): a capture instant a few milliseconds off
+tilts the camera by the head's turn in that time. The pose still gates and detects
+relocalisations, and measurements without corners (mocap) still enter as poses.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
+from typing import Literal
 
 import numpy as np
 
@@ -25,7 +41,13 @@ from .. import geometry as geo
 from ..drift import about_the_eye_tangent
 from ..errors import ColocError
 from ..factors import RobustLoss, robust_noise
+from .corner_factors import Capture, corner_factor
 from .level import LevelFilter, Measurement
+
+#: the sigma of a keyframe's x, y, z [m] and yaw [rad] in the prior that holds it level (none)
+_FREE = 1e3
+#: the sigma of the tilt's yaw [rad] and position [m] (``refine_tilt``): held
+_HELD = 1e-5
 
 
 class GtsamFixedLag(LevelFilter):
@@ -40,9 +62,33 @@ class GtsamFixedLag(LevelFilter):
         lag_s: float = 2.0  #: history the smoother keeps
         robust: RobustLoss = RobustLoss.HUBER
         level_sigma_deg: float = 0.01  #: how tightly roll and pitch are held at zero
+        #: how a marker measurement enters: its ``pose`` (a prior), or its ``corners`` (a
+        #: reprojection factor each; see the module docstring)
+        factors: Literal["pose", "corners"] = "pose"
+        #: a corner's noise per pixel axis (``corners``): OpenCV's corners are off by 0.1-0.4
+        #: px (more when blurred), but the four of a marker mostly together, and the
+        #: headset's own pose adds its jitter; 1 px weighs them as they scatter
+        corner_sigma_px: float = 1.0
+        #: ``corners``: estimate the tilt of ``eye_T_camera`` too, within this of the
+        #: calibration's
+        refine_tilt: bool = True
+        tilt_sigma_deg: float = 0.5
+        #: ``corners``: correct the calibrated clock offset too, within this of it [ms]
+        refine_clock: bool = True
+        clock_sigma_ms: float = 20.0
 
         def __post_init__(self) -> None:
             super().__post_init__()
+            if self.factors not in ("pose", "corners"):
+                raise ValueError(f"factors must be 'pose' or 'corners', got {self.factors!r}")
+            for name, most in (("corner_sigma_px", 100.0), ("tilt_sigma_deg", 10.0),
+                               ("clock_sigma_ms", 1000.0)):
+                if not 0 < getattr(self, name) <= most:
+                    raise ValueError(f"{name} must be in (0, {most:g}], got "
+                                     f"{getattr(self, name)}")
+            if self.factors == "corners" and self.self_calibrate:
+                raise ValueError("factors 'corners' and self_calibrate do not go together: "
+                                 "with corners, refine_tilt corrects the camera's offset")
             if not 0 < self.level_sigma_deg <= 10.0:
                 raise ValueError(f"level_sigma_deg must be in (0, 10] deg, got "
                                  f"{self.level_sigma_deg}")
@@ -68,6 +114,14 @@ class GtsamFixedLag(LevelFilter):
         self.pending_stamps: dict[int, float] = {}
         self.suspects = 0
         self.new_segment = True
+        self.corner_factors = 0  #: corner residuals added (``factors: corners``)
+        self.tilt_key = gtsam.symbol("c", 0)  #: the offset's tilt (``refine_tilt``)
+        self.tilt: np.ndarray | None = None  #: its estimate, once in the graph
+        self.dt_key = gtsam.symbol("d", 0)  #: the capture instants' (``refine_clock``)
+        self.dt: float | None = None  #: its estimate [s], once in the graph
+
+    def wants_corners(self) -> bool:
+        return self.params.factors == "corners"
 
     def _measurement_noise(self, m: Measurement):
         """A measurement's noise: its yaw turns it about its eye
@@ -97,6 +151,11 @@ class GtsamFixedLag(LevelFilter):
         guess = (m.xyz, m.yaw) if start or self.current is None else self.current
         self.pending_values.insert(self.key, self._pose3(*guess))
         self.pending_stamps[self.key] = m.t
+        if self.wants_corners():  # held level: corners constrain all six degrees
+            level = np.radians(self.params.level_sigma_deg)
+            self.pending.add(g.PriorFactorPose3(self.key, self._pose3(*guess),
+                                                g.noiseModel.Diagonal.Sigmas(
+                                                    np.array([level, level] + [_FREE] * 4))))
         if not start and prev >= 0:
             cov = self.drift.covariance_tangent(max(m.t - self.key_t, 1e-3), self.walked,
                                                 m.cam_xyz,
@@ -109,6 +168,12 @@ class GtsamFixedLag(LevelFilter):
     def _flush(self) -> None:
         if self.pending.size() == 0:
             return
+        # the session's states stay in the window: stamped with every update, so that no
+        # gap in the measurements (longer than the lag) marginalises them
+        newest = max(self.pending_stamps.values(), default=self.key_t)
+        for key, state in ((self.tilt_key, self.tilt), (self.dt_key, self.dt)):
+            if state is not None:
+                self.pending_stamps[key] = newest
         try:
             self.smoother.update(self.pending, self.pending_values, self.pending_stamps)
         except RuntimeError as exc:  # gtsam: an ill-posed system (its message spans lines)
@@ -119,6 +184,10 @@ class GtsamFixedLag(LevelFilter):
         self.pending_stamps = {}
         pose = self.smoother.calculateEstimatePose3(self.key)
         self.current = (np.asarray(pose.translation()), float(pose.rotation().yaw()))
+        if self.tilt is not None:
+            self.tilt = self.smoother.calculateEstimatePose3(self.tilt_key).matrix()
+        if self.dt is not None:
+            self.dt = float(self.smoother.calculateEstimateVector(self.dt_key)[0])
 
     def restart(self) -> None:
         self.new_segment = True
@@ -152,10 +221,54 @@ class GtsamFixedLag(LevelFilter):
             self.new_segment = False
             self.suspects = 0
         g = self.g
-        self.pending.add(g.PriorFactorPose3(self.key, self._pose3(m.xyz, m.yaw),
-                                            self._measurement_noise(m)))
+        if m.corners is not None and self.wants_corners():
+            capture = Capture(geo.inverse(m.track_T_eye), m.eye_velocity,
+                              self.measurements.body_T_eye, m.corners.focal_px)
+            self.pending.add(corner_factor(self.key, m.corners, capture,
+                                           *self._session_states(),
+                                           self.params.corner_sigma_px, self.params.robust,
+                                           self.params.refine_clock))
+            self.corner_factors += len(m.corners.world_xyz)
+        else:
+            self.pending.add(g.PriorFactorPose3(self.key, self._pose3(m.xyz, m.yaw),
+                                                self._measurement_noise(m)))
         if self.current is None or start:
             self._flush()  # a first estimate at once
+
+    def _session_states(self) -> tuple[np.ndarray | int, float | int]:
+        """The offset's tilt and the capture instants' correction for a corner factor:
+        the identity and zero, or (``refine_tilt``, ``refine_clock``) their keys, put in the
+        graph with their priors the first time (and kept in the window by :meth:`_flush`)."""
+        g, p = self.g, self.params
+        tilt: np.ndarray | int = np.eye(4)
+        dt: float | int = 0.0
+        if p.refine_tilt:
+            if self.tilt is None:
+                self.tilt = np.eye(4)
+                free = np.radians(p.tilt_sigma_deg)
+                self.pending_values.insert(self.tilt_key, g.Pose3())
+                self.pending.add(g.PriorFactorPose3(self.tilt_key, g.Pose3(),
+                                                    g.noiseModel.Diagonal.Sigmas(np.array(
+                                                        [free, free] + [_HELD] * 4))))
+            tilt = self.tilt_key
+        if p.refine_clock:
+            if self.dt is None:
+                self.dt = 0.0
+                self.pending_values.insert(self.dt_key, np.zeros(1))
+                self.pending.add(g.PriorFactorVector(self.dt_key, np.zeros(1),
+                                                     g.noiseModel.Isotropic.Sigma(
+                                                         1, p.clock_sigma_ms / 1000.0)))
+            dt = self.dt_key
+        return tilt, dt
+
+    def status(self):
+        """With ``refine_tilt`` and ``refine_clock``, the calibration as corrected."""
+        s = super().status()
+        if self.tilt is not None:
+            s = dataclasses.replace(s, body_T_eye=s.body_T_eye @ geo.inverse(self.tilt))
+        if self.dt is not None:  # captured dt later on the headset's clock: offset - dt
+            s = dataclasses.replace(s, clock_offset_s=s.clock_offset_s - self.dt)
+        return s
 
     def estimate(self):
         if self.current is None:

@@ -27,6 +27,7 @@ import numpy as np
 
 from .. import geometry as geo
 from ..clock import ClockModel, as_clock
+from ..corners import CornerView
 from ..drift import DriftModel, about_the_eye
 from ..geometry import FloatArray
 from .adaptive import NoiseEstimate, NoiseEstimator
@@ -43,17 +44,25 @@ class Measurement:
     yaw: float  #: [rad]
     distance_m: float  #: distance the eye walked since the previous measurement
     cam_xyz: FloatArray  #: the eye in the track frame at the measurement's instant [m]
+    #: a marker measurement's corners (:mod:`coloc_fg.corners`), the headset's own pose
+    #: ``track_T_eye`` at its instant (4, 4) and the eye's velocity then (6,: angular, linear,
+    #: in the eye's frame; :meth:`HeadsetBuffer.motion_at`); None for others
+    corners: CornerView | None = None
+    track_T_eye: FloatArray | None = None
+    eye_velocity: FloatArray | None = None
 
 
 class HeadsetBuffer:
     """The recent headset poses as (time, position, yaw): enough to interpolate, at a past
-    capture time, what the level alignment uses of ``track_T_eye``."""
+    capture time, what the level alignment uses of ``track_T_eye`` (and the whole pose with
+    the eye's velocity, :meth:`motion_at`)."""
 
     def __init__(self, seconds: float = 2.0):
         self.seconds = seconds
         self.stamps: deque[float] = deque()
         self.xyz: deque[FloatArray] = deque()
         self.yaws: deque[float] = deque()
+        self.poses: deque[FloatArray] = deque()
 
     def add(self, t: float, pose: FloatArray) -> None:
         yaw = geo.heading(pose)
@@ -62,13 +71,16 @@ class HeadsetBuffer:
         self.stamps.append(t)
         self.xyz.append(pose[:3, 3].copy())
         self.yaws.append(yaw)
+        self.poses.append(pose)
         while self.stamps[0] < t - self.seconds:
             self.stamps.popleft()
             self.xyz.popleft()
             self.yaws.popleft()
+            self.poses.popleft()
 
-    def at(self, t: float) -> tuple[FloatArray, float] | None:
-        """Position and yaw at ``t`` (None outside the buffered span or across a gap)."""
+    def _bracket(self, t: float) -> tuple[int, float] | None:
+        """``(k, a)``: ``t`` lies a fraction ``a`` of the way from frame ``k - 1`` to ``k``
+        (``k == 0``: at the first frame); None outside the span or across a gap."""
         stamps = self.stamps
         if not stamps or t < stamps[0] or t > stamps[-1]:
             return None
@@ -76,13 +88,39 @@ class HeadsetBuffer:
         while k > 0 and stamps[k - 1] > t:  # captures are recent: search from the newest
             k -= 1
         if k == 0:
-            return self.xyz[0], self.yaws[0]
+            return 0, 1.0
         t0, t1 = stamps[k - 1], stamps[k]
         if t1 - t0 > 0.1:  # never interpolate across a headset gap
             return None
-        a = (t - t0) / (t1 - t0) if t1 > t0 else 1.0
+        return k, (t - t0) / (t1 - t0) if t1 > t0 else 1.0
+
+    def at(self, t: float) -> tuple[FloatArray, float] | None:
+        """Position and yaw at ``t`` (None outside the buffered span or across a gap)."""
+        b = self._bracket(t)
+        if b is None:
+            return None
+        k, a = b
+        if k == 0:
+            return self.xyz[0], self.yaws[0]
         return (self.xyz[k - 1] + a * (self.xyz[k] - self.xyz[k - 1]),
                 self.yaws[k - 1] + a * (self.yaws[k] - self.yaws[k - 1]))
+
+    def motion_at(self, t: float) -> tuple[FloatArray, FloatArray] | None:
+        """``track_T_eye`` (4, 4) at ``t`` (position linear, rotation SLERP) and the eye's
+        velocity in its own frame then (6,): angular [rad/s], linear [m/s], from the two
+        frames around ``t`` (zero while there is one frame only); None as :meth:`at`."""
+        b = self._bracket(t)
+        if b is None:
+            return None
+        k, a = b
+        if k == 0:
+            return self.poses[0], np.zeros(6)
+        p0, p1 = self.poses[k - 1], self.poses[k]
+        dt = self.stamps[k] - self.stamps[k - 1]
+        pose = geo.interpolate_pairs(p0, p1, a)
+        rel = geo.log(geo.inverse(p0) @ p1)[:3]
+        linear = pose[:3, :3].T @ (p1[:3, 3] - p0[:3, 3])
+        return pose, np.concatenate([rel, linear]) / max(dt, 1e-9)
 
 
 class LevelMeasurements:
@@ -114,10 +152,11 @@ class LevelMeasurements:
             self.walked_m += float(np.linalg.norm(p - self.last_eye_xyz))
         self.last_eye_xyz = p.copy()
 
-    def measure(self, capture_t: float, world_T_body: FloatArray) -> Measurement | None:
+    def measure(self, capture_t: float, world_T_body: FloatArray,
+                corners: CornerView | None = None) -> Measurement | None:
         """The level alignment a measurement implies, as
         :func:`coloc_fg.alignment.align_origin` computes it (None if the headset pose at the
-        measurement's instant is unknown)."""
+        measurement's instant is unknown), with its ``corners`` if it has them."""
         t = self.clock.to_headset(capture_t)
         cam = self.buffer.at(t)
         if cam is None:
@@ -127,7 +166,9 @@ class LevelMeasurements:
         yaw = geo.heading(eye) - cam_yaw
         xyz = eye[:3, 3] - geo.rotate_z(yaw, cam_xyz)
         walked, self.walked_m = self.walked_m, 0.0
-        return Measurement(t, xyz, float(geo.wrap_angle(yaw)), walked, np.asarray(cam_xyz))
+        motion = (None, None) if corners is None else self.buffer.motion_at(t)
+        return Measurement(t, xyz, float(geo.wrap_angle(yaw)), walked, np.asarray(cam_xyz),
+                           corners, *motion)
 
 
 class LevelFilter(Backend):
@@ -193,7 +234,8 @@ class LevelFilter(Backend):
         if self.self_calibration is not None:
             self.self_calibration.add_frame(t, track_T_eye)
 
-    def add_observation(self, capture_t: float, world_T_body: FloatArray) -> None:
+    def add_observation(self, capture_t: float, world_T_body: FloatArray,
+                        corners: CornerView | None = None) -> None:
         if self.self_calibration is not None:
             new = self.self_calibration.add_observation(capture_t, world_T_body)
             if new is not None:
@@ -201,7 +243,7 @@ class LevelFilter(Backend):
                 self.restart()  # the new body_T_eye moves every measurement
                 if self.adaptive is not None:
                     self.adaptive.restart()
-        m = self.measurements.measure(capture_t, world_T_body)
+        m = self.measurements.measure(capture_t, world_T_body, corners)
         if m is None:
             return
         if self.adaptive is not None:

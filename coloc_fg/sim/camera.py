@@ -40,6 +40,7 @@ from ..aruco.markers import MarkerLayout, room_layout
 from ..aruco.pose import PoseLimits, PoseTracker
 from ..aruco.stream import MarkerStream
 from ..clock import ClockModel
+from ..corners import Corners
 from ..errors import ConfigError
 from .capture import arrival_times, capture_times
 from .detection_model import DetectionModel, FastDetector, image_motion
@@ -175,8 +176,10 @@ class _HeadsetObserver:
         else:
             det = self.fast.detect(self.camera_T_world[i], motion, rng)
         pose = self.tracker.update(stamp, det)
+        corners = None if pose.world_T_camera is None else (
+            pose.world_points, self.camera.normalise(pose.image_points))
         return Sighting(pose.world_T_camera, pose.markers, pose.ambiguous, pose.reprojection_px,
-                        pose.position_sigma_m)
+                        pose.position_sigma_m, corners)
 
 
 def simulate_aruco(
@@ -220,13 +223,17 @@ def simulate_aruco(
     ambiguous = np.zeros(n, bool)
     rms = np.full(n, np.nan)
     sigma = np.full(n, np.inf)
+    views: list[tuple[FloatArray, FloatArray] | None] = []
     frame_rngs = rng.spawn(n) if model.mode == "rendered" else None
     for i in range(n):
         seen = observer.observe(i, capture[i], rng if frame_rngs is None else frame_rngs[i])
         markers[i], ambiguous[i], rms[i] = seen.markers, seen.ambiguous, seen.reprojection_px
         sigma[i] = seen.position_sigma_m
+        views.append(seen.corners)
         if seen.world_T_body is not None:
             poses[i] = seen.world_T_body
     arrival = arrival_times(capture, model.latency_ms, model.latency_jitter_ms, rng)
+    corners = Corners.from_images(views, camera.focal_px) \
+        if model.setup == "headset_camera" else None
     return MarkerStream(body, capture + model.clock.offset_at(capture), arrival, poses,
-                        markers, ambiguous, rms, sigma)
+                        markers, ambiguous, rms, sigma, corners)

@@ -105,8 +105,13 @@ class Smoothed(Strategy):
     def _feed(self, frame: Frame) -> None:
         self.backend.add_frame(frame.t, frame.track_T_eye)
         s = frame.new_samples
+        corners = s.corners if s.corners is not None and self.backend.wants_corners() else None
         for k in range(len(s)):
-            self.backend.add_observation(float(s.capture_stamps[k]), s.world_T_body[k])
+            if corners is None:
+                self.backend.add_observation(float(s.capture_stamps[k]), s.world_T_body[k])
+            else:
+                self.backend.add_observation(float(s.capture_stamps[k]), s.world_T_body[k],
+                                             corners=corners.view(k))
 
     def start(self, frame: Frame) -> np.ndarray:
         """First TRACK: the estimate (or the paper's alignment). Back from ERROR: keep the

@@ -66,6 +66,14 @@ def test_frames_give_the_cameras_poses(recording):
     assert m.mean() > 0.7
     err = np.linalg.norm(stream.world_T_body[m][:, :3, 3] - world_T_camera[m][:, :3, 3], axis=1)
     assert np.median(err) < 0.01
+    # each pose's corners: where the true camera sees them, to the detector's noise
+    misses = []
+    for k in np.flatnonzero(m):
+        view = stream.corners.view(k)
+        p = geo.transform_points(geo.inverse(world_T_camera[k]), view.world_xyz)
+        misses.append(view.focal_px * (view.normalised - p[:, :2] / p[:, 2:]))
+    assert np.median(np.abs(np.concatenate(misses))) < 0.5  # px
+    assert all(stream.corners.view(k) is None for k in np.flatnonzero(~m))
 
 
 def test_a_video_with_a_stamps_file(recording, tmp_path):

@@ -20,7 +20,8 @@ def test_the_config_is_the_paper_protocol_with_markers():
     assert cfg.aruco.mode == "fast"
     assert [s.name for s in cfg.scenarios] == ["line", "patrol", "circle", "multi_user"]
     assert [s.column for s in cfg.strategies] == ["one_time", "continuous", "threshold",
-                                                  "smoothed", "smoothed_kf"]
+                                                  "smoothed", "smoothed_kf",
+                                                  "smoothed_corners"]
     assert load_config(ROOT / "configs" / "aruco.yaml",
                        ["aruco.mode=rendered"]).aruco.mode == "rendered"
 
@@ -51,6 +52,18 @@ def test_every_strategy_runs_on_markers_and_smoothed_leads(result):
     """On markers as on mocap: smoothed keeps the users co-located without a visible jump,
     and closer than the paper's threshold re-alignment."""
     assert_smoothed_leads(result)
+
+
+def test_the_corners_keep_the_users_as_close_as_the_poses(result):
+    """smoothed_corners (the corners in the graph) within 1.5 cm without a visible jump, and
+    within 20 % of smoothed (the poses) on SMALL's runs."""
+    rows = {(r.scenario, r.user, r.strategy, r.metric): r.value for r in result.rows}
+    for scenario, user in (("patrol", "user1"), ("multi_user", "user1"),
+                           ("multi_user", "user2")):
+        corners = rows[(scenario, user, "smoothed_corners", "ate_rmse")]
+        assert rows[(scenario, user, "smoothed_corners", "jumps")] == 0
+        assert corners < 0.015
+        assert corners < 1.2 * rows[(scenario, user, "smoothed", "ate_rmse")]
 
 
 def assert_smoothed_leads(result):

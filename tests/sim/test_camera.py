@@ -9,6 +9,7 @@ from coloc_fg import geometry as geo
 from coloc_fg.errors import ConfigError
 from coloc_fg.sim import SimConfig, simulate
 from coloc_fg.sim.camera import ArucoModel
+from coloc_fg.sim.detection_model import DetectionModel
 
 
 def _user(duration=60.0, scenario="patrol", seed=0, **model):
@@ -38,6 +39,30 @@ def test_fast_mode_stream_rate_latency_and_accuracy():
     assert np.median(err) < 5.0 and np.percentile(err, 99) < 30.0 and err.max() < 60.0
     sigma = ref.position_sigma_m[ref.measured]
     assert np.all(sigma <= 0.02)
+
+
+def test_each_pose_keeps_the_corners_it_rests_on():
+    """The corners behind each pose, undistorted, are where the true camera sees their world
+    points (to the detector's noise), and only posed images have them."""
+    exact = DetectionModel(sigma_at_side_px=(1e-9,) * 8, blur=0.0, wrong_angle_deg=1e3)
+    user = _user(duration=10.0, detection=exact, distortion=(-0.1, 0.02, 0.0, 0.0))
+    ref = user.reference
+    m = ref.measured
+    assert len(ref.corners) == len(ref) and np.array_equal(np.diff(ref.corners.offsets) > 0, m)
+    world_T_camera = user.truth.world_T_eye.interpolate(ref.capture_stamps).poses \
+        @ geo.inverse(user.truth.body_T_eye)
+    for k in np.flatnonzero(m)[::10]:
+        view = ref.corners.view(k)
+        assert len(view.world_xyz) == 4 * ref.markers[k]
+        p = geo.transform_points(geo.inverse(world_T_camera[k]), view.world_xyz)
+        # to 0.01 px: the truth is interpolated between its 100 Hz samples here
+        np.testing.assert_allclose(view.normalised, p[:, :2] / p[:, 2:], rtol=0, atol=1.25e-5)
+    samples = ref.samples(user.truth.body_T_eye)
+    assert len(samples.corners) == m.sum() and len(samples[3:9].corners) == 6
+
+
+def test_the_room_cameras_keep_no_corners():
+    assert _user(duration=5.0, setup="room_cameras").reference.corners is None
 
 
 def test_the_camera_looks_ahead_of_the_eye():

@@ -5,14 +5,16 @@ import dataclasses
 import numpy as np
 import pytest
 
-from coloc_fg.backends import BackendStatus
+from coloc_fg.backends import Backend, BackendStatus
 from coloc_fg.backends.adaptive import NoiseEstimate
+from coloc_fg.backends.level import LevelMeasurements
 from coloc_fg.drift import DriftModel
 from coloc_fg.errors import ConfigError
 from coloc_fg.metrics import correction_steps
 from coloc_fg.session import run_session
 from coloc_fg.sim import HeadsetModel, SimConfig, WalkParams, simulate
 from coloc_fg.strategies import make_strategy
+from coloc_fg.strategies import smoothed as smoothed_module
 
 
 @pytest.fixture(scope="module")
@@ -133,3 +135,52 @@ def test_a_relocalisation_earns_no_correction_budget(max_head_speed_mps, largest
     assert len(user.headset.recovery_stamps) >= 2
     res, _, steps = _run(user, "smoothed", {"max_head_speed_mps": max_head_speed_mps})
     assert largest_step_m[0] < steps.max_translation_m < largest_step_m[1]
+
+
+@pytest.fixture(scope="module")
+def marker_user():
+    """30 s of a patrol seen by the headset camera (the fast mode)."""
+    return simulate("patrol", SimConfig(duration_s=30.0, reference="aruco"), seed=0).users[0]
+
+
+def test_a_backend_that_wants_corners_is_given_them(marker_user):
+    strategy = make_strategy("smoothed", {"backend_params": {"factors": "corners"}})
+    res = run_session(marker_user.headset.track_T_eye, marker_user.headset.tracked,
+                      marker_user.reference, strategy, marker_user.truth.body_T_eye)
+    assert strategy.backend.corner_factors > 10 * marker_user.reference.measured.sum()
+    act = res.active
+    err = np.linalg.norm(res.displayed.positions[act]
+                         - marker_user.truth.world_T_eye.positions[act], axis=1)
+    assert np.sqrt(np.mean(err[act.sum() // 3:] ** 2)) < 0.01
+
+
+class _PosesOnly(Backend):
+    """A backend written before corners: ``add_observation`` without them."""
+
+    def __init__(self):
+        super().__init__()
+        self.measurements, self.current, self.observed = LevelMeasurements(), None, 0
+
+    def reset(self, body_T_eye, clock=0.0):
+        self.measurements.calibrate(body_T_eye, clock)
+
+    def add_frame(self, t, track_T_eye):
+        self.measurements.add_frame(t, track_T_eye)
+
+    def add_observation(self, capture_t, world_T_body):
+        self.observed += 1
+        m = self.measurements.measure(capture_t, world_T_body)
+        if m is not None:
+            self.current = np.eye(4)
+            self.current[:3, 3] = m.xyz
+
+    def estimate(self):
+        return self.current
+
+
+def test_a_backend_that_wants_no_corners_is_called_as_before(marker_user, monkeypatch):
+    backend = _PosesOnly()
+    monkeypatch.setattr(smoothed_module, "make_backend", lambda *args, **kwargs: backend)
+    run_session(marker_user.headset.track_T_eye, marker_user.headset.tracked,
+                marker_user.reference, make_strategy("smoothed"), marker_user.truth.body_T_eye)
+    assert backend.observed > 0.5 * marker_user.reference.measured.sum()

@@ -1,0 +1,224 @@
+"""Corner reprojection factors: their Jacobians against numerical ones, and the fixed-lag
+backend on corners recovering the alignment, and the calibration's tilt and clock errors,
+from a simulated headset camera."""
+
+import dataclasses
+
+import gtsam
+import numpy as np
+import pytest
+
+from coloc_fg import geometry as geo
+from coloc_fg.backends import DriftModel, make_backend
+from coloc_fg.backends.corner_factors import Capture, corner_factor, reprojection
+from coloc_fg.corners import CornerView
+from coloc_fg.errors import ConfigError
+from coloc_fg.factors import RobustLoss, robust_weights
+from coloc_fg.sim import HeadsetModel, SimConfig, simulate
+from coloc_fg.sim.camera import EYE_R_OPENCV, ArucoModel
+from coloc_fg.sim.detection_model import DetectionModel
+
+STILL = dict(pos_rw_per_sqrt_s=0.0, pos_rw_per_sqrt_m=0.0, yaw_rw_per_sqrt_s_deg=0.0,
+             yaw_rw_per_sqrt_m_deg=0.0, noise_pos_m=0.0, noise_rot_deg=0.0, reloc_per_min=0.0)
+#: a detector that finds every marker in view with its exact corners
+EXACT = DetectionModel(sigma_at_side_px=(1e-9,) * 8, blur=0.0, wrong_angle_deg=1e3)
+
+
+def _scene(seed=0):
+    rng = np.random.default_rng(seed)
+    world_T_track = geo.pose_from_xyz_yaw(rng.normal(0, 0.3, 3), rng.uniform(-np.pi, np.pi))
+    track_T_eye = geo.make_pose(geo.euler_zyx(*rng.normal(0, 0.3, 3)), [0.1, 0.0, 1.6])
+    eye_T_camera = geo.make_pose(EYE_R_OPENCV, [0.06, 0.0, 0.02])
+    tilt = geo.exp(rng.normal(0, 0.01, 6))
+    world_T_camera = world_T_track @ track_T_eye @ tilt @ eye_T_camera
+    points = geo.transform_points(world_T_camera, rng.uniform([-1, -1, 1], [1, 1, 4], (6, 3)))
+    capture = Capture(geo.inverse(track_T_eye), rng.normal(0, 1.0, 6),
+                      geo.inverse(eye_T_camera), np.array([800.0, 790.0]))
+    return world_T_track, tilt, capture, points, rng.normal(0, 0.2, (6, 2))
+
+
+def _numerical(miss, pose, h=1e-6):
+    """d miss / d xi (K, 2, 6) by central differences along gtsam's retraction."""
+    cols = [(miss(gtsam.Pose3(pose).retract(step).matrix())
+             - miss(gtsam.Pose3(pose).retract(-step).matrix())) / (2 * h)
+            for step in np.eye(6) * h]
+    return np.stack(cols, axis=-1)
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_jacobians_are_the_numerical_ones(seed):
+    world_T_track, tilt, capture, points, seen = _scene(seed)
+    dt, h = 0.004, 1e-6
+    _, d_x, d_tilt, d_dt = reprojection(world_T_track, tilt, dt, capture, points, seen)
+    num_x = _numerical(lambda x: reprojection(x, tilt, dt, capture, points, seen)[0],
+                       world_T_track)
+    num_tilt = _numerical(lambda t: reprojection(world_T_track, t, dt, capture, points,
+                                                 seen)[0], tilt)
+    num_dt = (reprojection(world_T_track, tilt, dt + h, capture, points, seen)[0]
+              - reprojection(world_T_track, tilt, dt - h, capture, points, seen)[0]) / (2 * h)
+    for jac, num in ((d_x, num_x), (d_tilt, num_tilt), (d_dt[..., 0], num_dt)):
+        assert np.allclose(jac, num, rtol=0, atol=1e-6 * np.abs(num).max())
+
+
+def _seen(world_T_track, tilt, dt, capture, points):
+    """Where the camera sees the points (normalised), its eye moved on by ``dt``."""
+    eye_T_track = capture.eye_T_track
+    moved = geo.exp(-dt * capture.velocity)  # to first order in the translation, as modelled
+    moved[:3, 3] = -dt * capture.velocity[3:]
+    camera_T_world = capture.camera_T_eye @ geo.inverse(tilt) @ moved @ eye_T_track \
+        @ geo.inverse(world_T_track)
+    p = geo.transform_points(camera_T_world, points)
+    return p[:, :2] / p[:, 2:]
+
+
+@pytest.mark.parametrize("dt", [0.0, 0.004])
+def test_a_corner_where_it_was_seen_misses_by_nothing(dt):
+    world_T_track, tilt, capture, points, _ = _scene()
+    seen = _seen(world_T_track, tilt, dt, capture, points)
+    assert np.allclose(reprojection(world_T_track, tilt, dt, capture, points, seen)[0], 0,
+                       atol=1e-9)
+
+
+@pytest.mark.parametrize("loss", list(RobustLoss))
+def test_the_weights_are_gtsams(loss):
+    norms = np.linspace(0.0, 20.0, 81)
+    est = (gtsam.noiseModel.mEstimator.Huber.Create(1.345) if loss == RobustLoss.HUBER
+           else gtsam.noiseModel.mEstimator.Cauchy.Create(1.0))
+    assert np.allclose(robust_weights(loss, norms), [est.weight(n) for n in norms])
+
+
+@pytest.mark.parametrize("loss", list(RobustLoss))
+def test_the_factor_whitens_and_weighs_each_corner_on_every_key(loss):
+    world_T_track, tilt, capture, points, _ = _scene()
+    seen = _seen(world_T_track, tilt, 0.003, capture, points)
+    seen += np.random.default_rng(1).normal(0, 0.2 / 800, seen.shape)  # 0.2 px
+    seen[2] += 0.05  # one corner 40 px off: an outlier
+    values = gtsam.Values()
+    values.insert(0, gtsam.Pose3(world_T_track))
+    values.insert(1, gtsam.Pose3(tilt))
+    values.insert(2, np.array([0.003]))
+    factor = corner_factor(0, CornerView(points, seen, capture.focal_px), capture, 1, 2,
+                           0.5, loss, dt_is_key=True)
+    assert list(factor.keys()) == [0, 1, 2]
+    r, d_x, d_tilt, d_dt = reprojection(world_T_track, tilt, 0.003, capture, points, seen)
+    root = np.sqrt(robust_weights(loss, np.linalg.norm(r / 0.5, axis=1)))
+    assert root[2] < 0.3 and np.all(np.delete(root, 2) > 0.8)
+    np.testing.assert_allclose(factor.unwhitenedError(values).reshape(-1, 2),
+                               r / 0.5 * root[:, None])
+    A = factor.linearize(values).jacobian()[0]
+    assert A.shape == (2 * len(points), 13)
+    np.testing.assert_allclose(A[:, :6], (d_x * (root / 0.5)[:, None, None]).reshape(-1, 6))
+    np.testing.assert_allclose(A[:, 6:12],
+                               (d_tilt * (root / 0.5)[:, None, None]).reshape(-1, 6))
+    np.testing.assert_allclose(A[:, 12], (d_dt[..., 0] * (root / 0.5)[:, None]).ravel())
+
+
+def _session(noise: bool, seed=0, scenario="multi_user"):
+    aruco = ArucoModel(**({} if noise else dict(detection=EXACT, latency_jitter_ms=0.0,
+                                                exposure_ms=0.0)))
+    cfg = SimConfig(duration_s=60.0, headset=HeadsetModel(**({} if noise else STILL)),
+                    reference="aruco", aruco=aruco)
+    return simulate(scenario, cfg, seed=seed).users[0]
+
+
+def _replay(backend, user, body_T_eye, clock_offset_s):
+    """Feed the backend frame by frame; the position errors [m] of its estimates after 5 s,
+    against the truth at the newest measurement's instant."""
+    hs, samples = user.headset, user.reference.samples(body_T_eye)
+    backend.reset(body_T_eye, clock_offset_s)
+    counts = np.searchsorted(samples.arrival_stamps, hs.track_T_eye.stamps, side="right")
+    errors, prev = [], 0
+    for k, count in enumerate(counts):
+        backend.add_frame(float(hs.track_T_eye.stamps[k]), hs.track_T_eye.poses[k])
+        for j in range(prev, count):
+            corners = {"corners": samples.corners.view(j)} \
+                if samples.corners is not None and backend.wants_corners() else {}
+            backend.add_observation(float(samples.capture_stamps[j]), samples.world_T_body[j],
+                                    **corners)
+        prev = count
+        est, last = backend.estimate(), backend.status().last_t
+        if est is not None and last > 5.0:
+            truth = hs.world_T_track.interpolate(np.array([last])).poses[0]
+            errors.append(np.linalg.norm(est[:3, 3] - truth[:3, 3]))
+    return np.array(errors)
+
+
+def _miscalibrated(user, tilt_deg: float):
+    """The camera's offset turned by ``tilt_deg`` about the camera's x axis (a pitch)."""
+    turn = np.eye(4)
+    turn[:3, :3] = geo.exp(np.r_[np.radians(tilt_deg), 0, 0, 0, 0, 0])[:3, :3]
+    return turn @ user.truth.body_T_eye
+
+
+def test_noise_free_corners_recover_the_alignment_and_mend_the_calibration():
+    """A still alignment, exact corners: the corners put it within 1 mm (worst; 0.3 mm on
+    average) although the calibration is 0.2 degrees and 5 ms off, and mend both, where the
+    poses on the same calibration are off by centimetres."""
+    user = _session(noise=False)
+    body_T_eye = _miscalibrated(user, 0.2)
+    backend = make_backend("gtsam_fixed_lag", {"factors": "corners"}, DriftModel())
+    err = _replay(backend, user, body_T_eye, 0.005)
+    assert backend.corner_factors > 10_000
+    assert err.max() < 0.001 and err.mean() < 0.0003
+    s = backend.status()
+    mended = geo.inverse(s.body_T_eye) @ user.truth.body_T_eye
+    assert np.degrees(geo.rotation_angle(mended)) < 0.01
+    assert abs(s.clock_offset_s) < 0.0002
+    poses = _replay(make_backend("gtsam_fixed_lag", {}, DriftModel()), user, body_T_eye, 0.005)
+    assert poses.mean() > 0.003
+
+
+def test_noise_free_corners_with_the_truth_are_exact():
+    user = _session(noise=False)
+    backend = make_backend("gtsam_fixed_lag", {"factors": "corners", "keyframe_s": 0.005,
+                                               "adaptive": False}, DriftModel())
+    assert _replay(backend, user, user.truth.body_T_eye, 0.0).max() < 2e-5
+
+
+@pytest.mark.parametrize("seed", range(2))
+def test_noisy_corners_are_as_close_as_poses(seed):
+    """Detector noise, SLAM drift and jitter, the true calibration: the corners' mean and
+    95th-percentile errors within 10 % of the poses' (or below them)."""
+    user = _session(noise=True, seed=seed)
+    errors = [_replay(make_backend("gtsam_fixed_lag", params, None), user,
+                      user.truth.body_T_eye, 0.0)
+              for params in ({}, {"factors": "corners", "corner_sigma_px": 1.0})]
+    poses, corners = errors
+    assert corners.mean() < 1.1 * poses.mean()
+    assert np.percentile(corners, 95) < 1.1 * np.percentile(poses, 95)
+
+
+def test_a_gap_longer_than_the_lag_keeps_the_session_states():
+    """No image for 5 s (the lag is 2 s): the tilt and the clock stay in the smoother (they
+    were once marginalised with the keyframes of before the gap, and gtsam failed)."""
+    user = _session(noise=True)
+    ref = user.reference
+    gap = (ref.arrival_stamps > 20.0) & (ref.arrival_stamps < 25.0)
+    blind = dataclasses.replace(ref, world_T_body=np.where(gap[:, None, None], np.nan,
+                                                           ref.world_T_body))
+    user = dataclasses.replace(user, reference=blind)
+    backend = make_backend("gtsam_fixed_lag", {"factors": "corners"}, None)
+    err = _replay(backend, user, user.truth.body_T_eye, 0.0)
+    assert backend.tilt is not None and backend.dt is not None
+    assert np.percentile(err, 95) < 0.01
+
+
+def test_mocap_measurements_still_enter_as_poses():
+    cfg = SimConfig(duration_s=20.0)
+    user = simulate("patrol", cfg, seed=0).users[0]
+    assert user.reference.samples(user.truth.body_T_eye).corners is None
+    backend = make_backend("gtsam_fixed_lag", {"factors": "corners"}, None)
+    assert np.percentile(_replay(backend, user, user.truth.body_T_eye, 0.0), 95) < 0.005
+    assert backend.corner_factors == 0
+
+
+@pytest.mark.parametrize("params, message", [
+    ({"factors": "edges"}, "factors: expected one of 'pose', 'corners'"),
+    ({"corner_sigma_px": 0.0}, "corner_sigma_px"),
+    ({"tilt_sigma_deg": 20.0}, "tilt_sigma_deg"),
+    ({"clock_sigma_ms": -1.0}, "clock_sigma_ms"),
+    ({"factors": "corners", "self_calibrate": True}, "do not go together"),
+])
+def test_bad_corner_settings_are_refused(params, message):
+    with pytest.raises(ConfigError, match=message):
+        make_backend("gtsam_fixed_lag", params)
