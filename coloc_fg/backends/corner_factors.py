@@ -18,8 +18,10 @@ once, :mod:`coloc_fg.corners`, so the factor is a pinhole's). Each corner's nois
 sigma with a robust loss of its own (one wrong corner loses its weight, not the image's):
 the factor whitens each corner's residual and scales it and its Jacobian by the square root
 of the loss's weight (:func:`coloc_fg.factors.robust_weights`), what a robust noise model on
-a factor of its own would do. The corners of one image share one gtsam factor, so that
-Python is called once per image, not once per corner (40 corners an image is common).
+a factor of its own would do to the linear system (the factor's error is then the weighted
+squares rather than the loss; ISAM2's Gauss-Newton steps do not use it). The corners of one
+image share one gtsam factor, so that Python is called once per image, not once per corner
+(40 corners an image is common).
 
 gtsam's ``GenericProjectionFactor`` takes the landmark as an unknown; these landmarks are
 known, and the projection goes through a per-image ``track_T_camera``, so the factor is a

@@ -153,7 +153,7 @@ def _miscalibrated(user, tilt_deg: float):
 def test_noise_free_corners_recover_the_alignment_and_mend_the_calibration():
     """A still alignment, exact corners: the corners put it within 1 mm (worst; 0.3 mm on
     average) although the calibration is 0.2 degrees and 5 ms off, and mend both, where the
-    poses on the same calibration are off by centimetres."""
+    poses on the same calibration are off by more than 3 mm on average."""
     user = _session(noise=False)
     body_T_eye = _miscalibrated(user, 0.2)
     backend = make_backend("gtsam_fixed_lag", {"factors": "corners"}, DriftModel())
