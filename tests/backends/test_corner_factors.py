@@ -189,8 +189,8 @@ def test_noisy_corners_are_as_close_as_poses(seed):
 
 
 def test_a_gap_longer_than_the_lag_keeps_the_session_states():
-    """No image for 5 s (the lag is 2 s): the tilt and the clock stay in the smoother (they
-    were once marginalised with the keyframes of before the gap, and gtsam failed)."""
+    """No image for 5 s (the lag is 2 s): the tilt and the clock stay in the smoother and
+    the alignment picks up after the gap."""
     user = _session(noise=True)
     ref = user.reference
     gap = (ref.arrival_stamps > 20.0) & (ref.arrival_stamps < 25.0)

@@ -66,6 +66,22 @@ def test_the_corners_keep_the_users_as_close_as_the_poses(result):
         assert corners < 1.2 * rows[(scenario, user, "smoothed", "ate_rmse")]
 
 
+def test_the_corners_run_through_many_relocalisations():
+    """The multi-user run of seed 0, where the gate sees a dozen relocalisations in two
+    minutes: gtsam's smoother once failed on it ("Asking to remove variables from the
+    variable index that are not unused") while the calibration's tilt and clock were
+    stamped only with the images that used them; now they are stamped at every update."""
+    cfg = load_config(ROOT / "configs" / "aruco.yaml", [
+        "seeds=[0]", "figures=false", "calibration.compare=[]", "sharing.compare=[]",
+        "scenarios=[{name: multi_user, users: 2, cycles: 4, runs: 1}]",
+        "strategies=[{name: smoothed, label: smoothed_corners, params: {backend_params: "
+        "{factors: corners}}}]"])
+    rows = [r for r in run_experiment(cfg).rows if r.strategy == "smoothed_corners"]
+    ate = [r.value for r in rows if r.metric == "ate_rmse"]
+    assert len(ate) == 2 and max(ate) < 0.015
+    assert all(r.value == 0 for r in rows if r.metric == "jumps")
+
+
 def assert_smoothed_leads(result):
     """Every strategy scores on SMALL's runs; smoothed within 1.5 cm without a visible jump
     and at least twice as close as threshold; the paper's calibration within 1 cm."""
