@@ -66,6 +66,8 @@ def test_the_corners_keep_the_users_as_close_as_the_poses(result):
         assert corners < 1.2 * rows[(scenario, user, "smoothed", "ate_rmse")]
 
 
+# the paper's calibration of this run misses by 20.1 mm and says so (the README's text)
+@pytest.mark.filterwarnings("ignore:multi_user seed 0 run 0. paper. the calibrated model")
 def test_the_corners_run_through_many_relocalisations():
     """The multi-user run of seed 0, where the gate sees a dozen relocalisations in two
     minutes: gtsam's smoother once failed on it ("Asking to remove variables from the
