@@ -80,13 +80,8 @@ class Corners:
     def take(self, index: np.ndarray | slice) -> Corners:
         """The observations ``index`` picks (a slice, a mask or indices), in its order."""
         rows = np.arange(len(self))[index]
-        if isinstance(index, slice) and (index.step or 1) == 1:  # contiguous: one block
-            lo, hi = (self.offsets[rows[0]], self.offsets[rows[-1] + 1]) if len(rows) \
-                else (0, 0)
-            return Corners(self.offsets[rows[0]:rows[-1] + 2] - lo if len(rows) else [0],
-                           self.world_xyz[lo:hi], self.normalised[lo:hi], self.focal_px)
         counts = self.offsets[rows + 1] - self.offsets[rows]
-        picked = np.concatenate([np.arange(self.offsets[r], self.offsets[r + 1])
-                                 for r in rows]) if len(rows) else np.zeros(0, int)
-        return Corners(np.concatenate([[0], np.cumsum(counts)]), self.world_xyz[picked],
-                       self.normalised[picked], self.focal_px)
+        offsets = np.concatenate([[0], np.cumsum(counts)])
+        # each picked row's corners: its own start, then one after another
+        picked = np.arange(offsets[-1]) + np.repeat(self.offsets[rows] - offsets[:-1], counts)
+        return Corners(offsets, self.world_xyz[picked], self.normalised[picked], self.focal_px)

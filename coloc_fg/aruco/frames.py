@@ -137,8 +137,7 @@ def read_aruco_frames(path: str | Path, camera: str, layout: str, stamps: str | 
         ambiguous.append(pose.ambiguous)
         rms.append(pose.reprojection_px)
         sigma.append(pose.position_sigma_m)
-        views.append(None if pose.world_T_camera is None
-                     else (pose.world_points, cam.normalise(pose.image_points)))
+        views.append(pose.corners(cam))
     if not capture:
         raise FormatError(p, "no frames")
     stamps_s = np.array(capture)

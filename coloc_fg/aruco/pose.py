@@ -67,10 +67,17 @@ class CameraPose:
     #: (6, 6) covariance of the pose in its tangent (rx, ry, rz, tx, ty, tz; rotation in the
     #: camera frame, translation in the world) from the PnP Jacobian; None without a pose
     covariance: FloatArray | None = None
-    #: the corners it rests on: their world points (K, 3) [m] and where the image has them
-    #: (K, 2) [px]; None without a pose
+    #: the corners it rests on: their points in the layout's frame (K, 3) [m] and where the
+    #: image has them (K, 2) [px]; None without a pose
     world_points: FloatArray | None = None
     image_points: FloatArray | None = None
+
+    def corners(self, camera: Camera) -> tuple[FloatArray, FloatArray] | None:
+        """The corners it rests on, as :class:`coloc_fg.corners.Corners` keeps them: their
+        points and where ``camera`` saw them on its normalised plane; None without a pose."""
+        if self.world_T_camera is None:
+            return None
+        return self.world_points, camera.normalise(self.image_points)
 
     @property
     def position_sigma_m(self) -> float:

@@ -114,7 +114,7 @@ class GtsamFixedLag(LevelFilter):
         self.pending_stamps: dict[int, float] = {}
         self.suspects = 0
         self.new_segment = True
-        self.corner_factors = 0  #: corner residuals added (``factors: corners``)
+        self.corners_added = 0  #: corners put in the graph (``factors: corners``)
         self.tilt_key = gtsam.symbol("c", 0)  #: the offset's tilt (``refine_tilt``)
         self.tilt: np.ndarray | None = None  #: its estimate, once in the graph
         self.dt_key = gtsam.symbol("d", 0)  #: the capture instants' (``refine_clock``)
@@ -228,7 +228,7 @@ class GtsamFixedLag(LevelFilter):
                                            *self._session_states(),
                                            self.params.corner_sigma_px, self.params.robust,
                                            self.params.refine_clock))
-            self.corner_factors += len(m.corners.world_xyz)
+            self.corners_added += len(m.corners.world_xyz)
         else:
             self.pending.add(g.PriorFactorPose3(self.key, self._pose3(m.xyz, m.yaw),
                                                 self._measurement_noise(m)))

@@ -60,8 +60,7 @@ class HeadsetBuffer:
     def __init__(self, seconds: float = 2.0):
         self.seconds = seconds
         self.stamps: deque[float] = deque()
-        self.xyz: deque[FloatArray] = deque()
-        self.yaws: deque[float] = deque()
+        self.yaws: deque[float] = deque()  #: continuous (unwrapped), to interpolate
         self.poses: deque[FloatArray] = deque()
 
     def add(self, t: float, pose: FloatArray) -> None:
@@ -69,12 +68,10 @@ class HeadsetBuffer:
         if self.yaws:  # keep yaw continuous, so that it interpolates linearly
             yaw = self.yaws[-1] + geo.wrap_angle(yaw - self.yaws[-1])
         self.stamps.append(t)
-        self.xyz.append(pose[:3, 3].copy())
         self.yaws.append(yaw)
-        self.poses.append(pose)
+        self.poses.append(np.array(pose, dtype=float))  # a copy: the caller's may change
         while self.stamps[0] < t - self.seconds:
             self.stamps.popleft()
-            self.xyz.popleft()
             self.yaws.popleft()
             self.poses.popleft()
 
@@ -101,9 +98,9 @@ class HeadsetBuffer:
             return None
         k, a = b
         if k == 0:
-            return self.xyz[0], self.yaws[0]
-        return (self.xyz[k - 1] + a * (self.xyz[k] - self.xyz[k - 1]),
-                self.yaws[k - 1] + a * (self.yaws[k] - self.yaws[k - 1]))
+            return self.poses[0][:3, 3], self.yaws[0]
+        p0, p1 = self.poses[k - 1][:3, 3], self.poses[k][:3, 3]
+        return p0 + a * (p1 - p0), self.yaws[k - 1] + a * (self.yaws[k] - self.yaws[k - 1])
 
     def motion_at(self, t: float) -> tuple[FloatArray, FloatArray] | None:
         """``track_T_eye`` (4, 4) at ``t`` (position linear, rotation SLERP) and the eye's

@@ -176,10 +176,8 @@ class _HeadsetObserver:
         else:
             det = self.fast.detect(self.camera_T_world[i], motion, rng)
         pose = self.tracker.update(stamp, det)
-        corners = None if pose.world_T_camera is None else (
-            pose.world_points, self.camera.normalise(pose.image_points))
         return Sighting(pose.world_T_camera, pose.markers, pose.ambiguous, pose.reprojection_px,
-                        pose.position_sigma_m, corners)
+                        pose.position_sigma_m, pose.corners(self.camera))
 
 
 def simulate_aruco(

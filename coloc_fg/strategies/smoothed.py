@@ -107,11 +107,9 @@ class Smoothed(Strategy):
         s = frame.new_samples
         corners = s.corners if s.corners is not None and self.backend.wants_corners() else None
         for k in range(len(s)):
-            if corners is None:
-                self.backend.add_observation(float(s.capture_stamps[k]), s.world_T_body[k])
-            else:
-                self.backend.add_observation(float(s.capture_stamps[k]), s.world_T_body[k],
-                                             corners=corners.view(k))
+            # a backend that wants no corners is called as one written before them
+            extra = {} if corners is None else {"corners": corners.view(k)}
+            self.backend.add_observation(float(s.capture_stamps[k]), s.world_T_body[k], **extra)
 
     def start(self, frame: Frame) -> np.ndarray:
         """First TRACK: the estimate (or the paper's alignment). Back from ERROR: keep the

@@ -158,7 +158,7 @@ def test_noise_free_corners_recover_the_alignment_and_mend_the_calibration():
     body_T_eye = _miscalibrated(user, 0.2)
     backend = make_backend("gtsam_fixed_lag", {"factors": "corners"}, DriftModel())
     err = _replay(backend, user, body_T_eye, 0.005)
-    assert backend.corner_factors > 10_000
+    assert backend.corners_added > 10_000
     assert err.max() < 0.001 and err.mean() < 0.0003
     s = backend.status()
     mended = geo.inverse(s.body_T_eye) @ user.truth.body_T_eye
@@ -209,7 +209,7 @@ def test_mocap_measurements_still_enter_as_poses():
     assert user.reference.samples(user.truth.body_T_eye).corners is None
     backend = make_backend("gtsam_fixed_lag", {"factors": "corners"}, None)
     assert np.percentile(_replay(backend, user, user.truth.body_T_eye, 0.0), 95) < 0.005
-    assert backend.corner_factors == 0
+    assert backend.corners_added == 0
 
 
 @pytest.mark.parametrize("params, message", [

@@ -147,7 +147,7 @@ def test_a_backend_that_wants_corners_is_given_them(marker_user):
     strategy = make_strategy("smoothed", {"backend_params": {"factors": "corners"}})
     res = run_session(marker_user.headset.track_T_eye, marker_user.headset.tracked,
                       marker_user.reference, strategy, marker_user.truth.body_T_eye)
-    assert strategy.backend.corner_factors > 10 * marker_user.reference.measured.sum()
+    assert strategy.backend.corners_added > 10 * marker_user.reference.measured.sum()
     act = res.active
     err = np.linalg.norm(res.displayed.positions[act]
                          - marker_user.truth.world_T_eye.positions[act], axis=1)
