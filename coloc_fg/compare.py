@@ -28,7 +28,8 @@ import numpy as np
 
 from . import plots
 from .errors import ConfigError
-from .experiment.rows import COLUMNS
+from .experiment.report import mapping_lines
+from .experiment.rows import CALIBRATION_COLUMNS, COLUMNS
 from .statistics import bootstrap_interval, holm, wilcoxon_p
 
 ALPHA = 0.05
@@ -151,6 +152,21 @@ def format_comparison(table: ComparisonTable) -> str:
                      f"reach p_holm < {ALPHA}: the smallest Wilcoxon p is 2/2**{n}; run more "
                      "seeds)")
     return "\n".join(lines)
+
+
+def mapping_summary(folder: Path, keys: list[str]) -> list[str]:
+    """The marker mapping of a results folder (``calibration.csv``'s rows of
+    ``calibration.map_markers``), per scenario and swept value; nothing without one."""
+    path = folder / "calibration.csv"
+    if not path.is_file():
+        return []
+    with path.open(newline="") as f:
+        reader = csv.DictReader(f)
+        if tuple((reader.fieldnames or [])[: len(CALIBRATION_COLUMNS)]) != CALIBRATION_COLUMNS:
+            raise ConfigError(f"{path}: expected the columns {','.join(CALIBRATION_COLUMNS)} "
+                              "first")
+        return mapping_lines((" ".join([*(f"{k}={r[k]}" for k in keys), r["scenario"]]),
+                              r["method"], r["metric"], float(r["value"])) for r in reader)
 
 
 def write_comparison(folder: Path, table: ComparisonTable) -> list[Path]:

@@ -19,6 +19,7 @@ from typing import Any, Literal
 
 import yaml
 
+from .aruco.mapping import MappingParams
 from .calibration import CalibrationMethod
 from .errors import ConfigError
 from .params import build_dataclass, to_plain
@@ -96,6 +97,12 @@ class CalibrationSpec:
     #: built-in constants), ``auto``: ``data`` for recordings and for simulations whose
     #: noise and drift are not the constants, ``model`` where the constants are the truth
     noise: Literal["auto", "data", "model"] = "auto"
+    #: markers as the reference (``headset_camera``): map the layout's markers but its
+    #: anchors from every user's calibration recording of a simulated run before
+    #: calibrating, and solve the run's and the calibration's poses on the mapped layout
+    #: (:mod:`coloc_fg.aruco.mapping`; a recording's frames are solved on its layout file)
+    map_markers: bool = False
+    mapping: MappingParams = field(default_factory=MappingParams)
 
     def __post_init__(self) -> None:
         if not 10.0 <= self.duration_s <= 4 * 3600.0:
@@ -225,6 +232,13 @@ class ExperimentConfig:
                 self.aruco.layout.build()
             except ConfigError as exc:
                 raise ValueError(f"aruco.layout: {exc}") from None
+        if self.calibration.map_markers and not (self.reference == "aruco"
+                                                 and self.aruco.setup == "headset_camera"):
+            raise ValueError("calibration.map_markers: markers are mapped from a headset "
+                             "camera's images (reference: aruco, aruco.setup: headset_camera)"
+                             f"; this config has reference: {self.reference}"
+                             + (f", aruco.setup: {self.aruco.setup}"
+                                if self.reference == "aruco" else ""))
         if self.reference == "aruco" and self.aruco.setup == "room_cameras":
             # every user's cube has its ids (the room's markers are not used)
             users = max((s.users for s in self.scenarios if s.name == "multi_user"), default=1)

@@ -124,6 +124,12 @@ def build_dataclass(cls: type[T], data: Any, path: str = "") -> T:
     if unknown:
         raise ConfigError(f"{prefix}{unknown[0]}: unknown key; expected one of "
                           f"{', '.join(sorted(fields))}")
+    required = [n for n, f in fields.items() if f.default is dataclasses.MISSING
+                and f.default_factory is dataclasses.MISSING]
+    missing = [n for n in required if n not in data]
+    if missing:
+        raise ConfigError(f"{prefix}{missing[0]}: missing; {path or 'the config'} needs "
+                          f"{', '.join(required)}")
     kwargs = {name: _convert(value, hints[name], f"{prefix}{name}")
               for name, value in data.items()}
     try:

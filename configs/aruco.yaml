@@ -51,11 +51,15 @@ aruco:
     side_m: 7.0
     spacing_m: 1.0
     heights_m: [1.2, 2.0]
+    placement_error_m: 0.0    # every marker where the layout has it; placed by hand (off by
+    placement_error_deg: 0.0  # cm) and mapped: configs/sweeps/mapping.yaml
+    wall_error_m: 0.0
 
 calibration:
   method: paper
   duration_s: 60.0
   compare: [paper, tsai, graph]
+  map_markers: false      # true: map the markers but the anchors from the calibration recordings
 
 network:
   preset: lan

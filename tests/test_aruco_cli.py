@@ -1,12 +1,20 @@
-"""coloc-fg aruco detect, calibrate-camera and print, on OpenCV's real photographs."""
+"""coloc-fg aruco detect, calibrate-camera and print, on OpenCV's real photographs; map, on
+rendered frames."""
 
 import json
 
 import numpy as np
 import pytest
 
-from coloc_fg.aruco.camera import read_camera
+from coloc_fg import geometry as geo
+from coloc_fg.aruco.camera import Camera, read_camera, write_camera
+from coloc_fg.aruco.mapping import MappingWarning
+from coloc_fg.aruco.markers import read_layout, room_layout, write_layout
 from coloc_fg.cli import main
+from coloc_fg.sim import SimConfig, simulate
+from coloc_fg.sim.camera import ArucoModel, LayoutSpec
+from coloc_fg.sim.render import MarkerRenderer
+from coloc_fg.sim.scenario import placed_layout
 
 from .conftest import data_file
 
@@ -65,12 +73,70 @@ def test_print_writes_pages(tmp_path, capsys):
       "m.pdf"], "holds ids 0-49"),
     (["calibrate-camera", "x.png", "--charuco", "5by7", "--square-m", "0.04", "--marker-m",
       "0.02", "--dictionary", "DICT_6X6_250", "--out", "c.yaml"], "COLSxROWS"),
+    (["map", "x.png", "--camera", "c.yaml", "--layout", "l.yaml", "--out", "l.yaml"],
+     "--out l.yaml is the planned layout"),
+    (["map", "x.png", "--camera", "c.yaml", "--layout", "room", "--out", "m.yaml"],
+     "no anchor marker was seen"),
+    (["map", "nothing/", "--camera", "c.yaml", "--layout", "room", "--out", "m.yaml"],
+     "no such image, folder of frames or video"),
 ])
 def test_bad_arguments_are_one_line_and_status_2(tmp_path, monkeypatch, capsys, args, message):
     import cv2
 
     monkeypatch.chdir(tmp_path)
     cv2.imwrite("x.png", np.full((50, 50), 255, np.uint8))
+    write_camera("c.yaml", Camera.pinhole(50, 50, 40.0))
+    write_layout("l.yaml", room_layout())
     assert main(["aruco", *args]) == 2
     err = capsys.readouterr().err
     assert err.startswith("coloc-fg: error: ") and message in err and err.count("\n") == 1
+
+
+def test_map_recovers_hand_placed_markers_from_rendered_frames(tmp_path, capsys):
+    """20 s of the calibration walk rendered at 640x480 (OpenCV's detector on the images),
+    the room's markers 3 cm / 3 degrees off the planned layout (38 mm on average). OpenCV's
+    corners sit inside the rendered squares (2 % smaller at this size), so without a wall
+    prior every marker is mapped deeper (76 mm off on average) and the map warns; with a
+    5 mm one it is within 1 cm (measured: 2.9 mm mean, 4.6 mm worst), the anchors as
+    planned, and the report says what it moved."""
+    import cv2
+
+    model = ArucoModel(width=640, height=480, focal_px=400.0,
+                       layout=LayoutSpec(placement_error_m=0.03, placement_error_deg=3.0))
+    truth, planned = placed_layout(model, 0), model.layout.build()
+    user = simulate("calibration", SimConfig(duration_s=20.0, reference="aruco", aruco=model),
+                    seed=0).users[0]
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    renderer = MarkerRenderer(model.camera(), truth)
+    rng = np.random.default_rng(0)
+    world_T_camera = user.truth.world_T_eye.interpolate(user.reference.capture_stamps).poses \
+        @ geo.inverse(user.truth.body_T_eye)
+    for k, pose in enumerate(world_T_camera):
+        cv2.imwrite(str(frames / f"{k:05d}.png"), renderer.render(geo.inverse(pose), None, rng))
+    write_camera(tmp_path / "cam.yaml", model.camera())
+    write_layout(tmp_path / "planned.yaml", planned)
+    out = tmp_path / "mapped.yaml"
+    args = ["aruco", "map", str(frames), "--camera", str(tmp_path / "cam.yaml"), "--layout",
+            str(tmp_path / "planned.yaml"), "--out", str(out)]
+    anchor = np.asarray(planned.anchor)
+
+    def errors():
+        miss = geo.inverse(read_layout(out).world_T_marker) @ truth.world_T_marker
+        return np.linalg.norm(miss[~anchor, :3, 3], axis=1)
+
+    with pytest.warns(MappingWarning, match=r"moved -[0-9.]+ mm along their normals.*a wall "
+                      r"prior \(wall_sigma_m"):
+        assert main(args) == 0
+    assert errors().mean() > 0.04
+    capsys.readouterr()
+    assert main([*args, "--wall-sigma-m", "0.005"]) == 0
+    text = capsys.readouterr().out
+    assert f"{len(world_T_camera)} frame(s)" in text and f"wrote {out}" in text
+    np.testing.assert_allclose(read_layout(out).world_T_marker[anchor],
+                               planned.world_T_marker[anchor], atol=1e-6)
+    assert errors().max() < 0.01 and errors().mean() < 0.004
+    assert main([*args, "--wall-sigma-m", "0.005", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    moved = [m for m in report["markers"] if m["mapped"]]
+    assert len(moved) == 52 and all(m["moved_mm"] > 0 and m["sigma_mm"] > 0 for m in moved)

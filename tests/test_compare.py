@@ -9,8 +9,8 @@ from pathlib import Path
 
 import numpy as np
 
-from coloc_fg.compare import compare_rows
-from coloc_fg.experiment import COLUMNS
+from coloc_fg.compare import compare_rows, mapping_summary
+from coloc_fg.experiment import CALIBRATION_COLUMNS, COLUMNS
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -82,3 +82,29 @@ def test_compare_command_prints_and_writes(tmp_path):
                           "--baseline", "nope"], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "no such strategy with ate_rmse; strategies: smoothed, " \
         "threshold" in bad.stderr
+
+
+def test_the_marker_mapping_is_summed_up_per_swept_value(tmp_path):
+    """calibration.csv's mapping rows: mean and worst over markers and runs, planned and
+    mapped, per scenario and swept value; a folder without them adds nothing."""
+    assert mapping_summary(tmp_path, []) == []
+    rows = []
+    for error_m, mapped_mm in (("0.01", (1.0, 3.0)), ("0.03", (2.0, 6.0))):
+        for run, (planned, mapped) in enumerate(zip((0.01, 0.03), mapped_mm, strict=True)):
+            for method, value in (("planned", planned), ("mapped", mapped / 1000)):
+                for metric, v in (("marker_position_error", value),
+                                  ("marker_rotation_error", 10 * value)):
+                    rows.append([*("e", "patrol", run, "marker7", method, metric, v, "m"),
+                                 error_m])
+    rows.append(["e", "patrol", 0, "user1", "paper", "calib_translation_error", 0.002, "m",
+                 "0.01"])
+    with (tmp_path / "calibration.csv").open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow([*CALIBRATION_COLUMNS, "aruco.layout.placement_error_m"])
+        writer.writerows(rows)
+    lines = mapping_summary(tmp_path, ["aruco.layout.placement_error_m"])
+    assert lines[0].startswith("marker mapping: error of the markers' positions")
+    assert "aruco.layout.placement_error_m=0.01 patrol    2: planned 20.00 / 30.00 mm" \
+        in lines[1] and "mapped 2.00 / 3.00 mm, 0.020 / 0.030 deg" in lines[1]
+    assert "placement_error_m=0.03 patrol    2: planned" in lines[2] and "mapped 4.00 / 6.00" \
+        in lines[2]

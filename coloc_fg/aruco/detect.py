@@ -36,6 +36,43 @@ class Detections:
         return cls(np.zeros(0, int), np.zeros((0, 4, 2)))
 
 
+@dataclass(frozen=True)
+class DetectionLog:
+    """What the detector found in each image of a stream, stored flat: image ``k``'s markers
+    are rows ``offsets[k]:offsets[k + 1]`` of ``ids`` (M,) and ``corners`` (M, 4, 2) [px].
+    Kept so that the poses can be solved again on another layout (a mapped one,
+    :mod:`coloc_fg.aruco.mapping`)."""
+
+    offsets: np.ndarray  #: (N + 1,)
+    ids: np.ndarray  #: (M,)
+    corners: FloatArray  #: (M, 4, 2) [px]
+
+    def __post_init__(self) -> None:
+        off = np.asarray(self.offsets, dtype=np.int64)
+        if off.ndim != 1 or off.size < 1 or off[0] != 0 or np.any(np.diff(off) < 0) \
+                or np.shape(self.ids) != (off[-1],) \
+                or np.shape(self.corners) != (off[-1], 4, 2):
+            raise ValueError("DetectionLog: expected offsets (N + 1,) rising from 0 to M, ids "
+                             f"(M,) and corners (M, 4, 2); got {np.shape(self.offsets)}, "
+                             f"{np.shape(self.ids)}, {np.shape(self.corners)}")
+        object.__setattr__(self, "offsets", off)
+
+    @classmethod
+    def from_images(cls, images: list[Detections]) -> DetectionLog:
+        counts = [len(d) for d in images]
+        ids = np.concatenate([d.ids for d in images]).astype(int) if images else np.zeros(0, int)
+        corners = np.concatenate([d.corners for d in images]) if images \
+            else np.zeros((0, 4, 2))
+        return cls(np.concatenate([[0], np.cumsum(counts)]), ids, corners)
+
+    def __len__(self) -> int:
+        return len(self.offsets) - 1
+
+    def image(self, k: int) -> Detections:
+        a, b = self.offsets[k], self.offsets[k + 1]
+        return Detections(self.ids[a:b], self.corners[a:b])
+
+
 def read_image(path, grey: bool = True) -> np.ndarray:
     """An image file as OpenCV reads it (grey by default); errors name the file."""
     import cv2

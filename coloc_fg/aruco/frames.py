@@ -26,14 +26,13 @@ from pathlib import Path
 
 import numpy as np
 
-from ..corners import Corners
 from ..errors import FormatError
 from ..io._text import numbered_rows, parse_floats, read_text
 from .camera import read_camera
-from .detect import detect_markers, make_detector, read_image
+from .detect import DetectionLog, detect_markers, make_detector, read_image
 from .markers import MarkerLayout, read_layout, room_layout
-from .pose import PoseLimits, PoseTracker
-from .stream import MarkerStream
+from .pose import PoseLimits
+from .stream import MarkerStream, marker_stream
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm")
 _SECONDS = re.compile(r"^[0-9]+(\.[0-9]+)?$")
@@ -108,6 +107,42 @@ def _frames(path: Path, stamps: str | None):
         video.release()
 
 
+def images_of(path: str | Path):
+    """(name, grey image) of every frame ``path`` holds, in order, stamps or not: an image
+    file, a folder of them (sorted by name) or a video (for a map of the markers, where
+    the instants do not matter)."""
+    import cv2
+
+    p = Path(path)
+    if p.is_dir():
+        files = sorted(f for f in p.iterdir() if f.suffix.lower() in IMAGE_SUFFIXES)
+        if not files:
+            raise FormatError(p, f"no frames ({', '.join(IMAGE_SUFFIXES)}) in the folder")
+        for f in files:
+            yield str(f), read_image(f)
+        return
+    if p.suffix.lower() in IMAGE_SUFFIXES:
+        yield str(p), read_image(p)
+        return
+    if not p.is_file():
+        raise FormatError(p, "no such image, folder of frames or video")
+    video = cv2.VideoCapture(str(p))
+    if not video.isOpened():
+        raise FormatError(p, "not an image or a video OpenCV can read")
+    try:
+        k = 0
+        while True:
+            ok, frame = video.read()
+            if not ok:
+                break
+            yield f"{p}#{k}", cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
+            k += 1
+    finally:
+        video.release()
+    if k == 0:
+        raise FormatError(p, "a video without frames")
+
+
 def read_aruco_frames(path: str | Path, camera: str, layout: str, stamps: str | None = None,
                       latency_ms: float = 0.0, min_markers: int = 2) -> MarkerStream:
     """The camera's poses in a recording's frames (module docstring), each arriving
@@ -118,9 +153,7 @@ def read_aruco_frames(path: str | Path, camera: str, layout: str, stamps: str | 
     markers: MarkerLayout = room_layout() if layout == "room" \
         else read_layout(_relative(base, layout))
     detector = make_detector(markers.dictionary)
-    tracker = PoseTracker(markers, cam, PoseLimits(min_markers=min_markers))
-    capture, poses, seen, ambiguous, rms, sigma = [], [], [], [], [], []
-    views: list[tuple[np.ndarray, np.ndarray] | None] = []
+    capture, found = [], []
     last = -np.inf
     for t, image in _frames(p, stamps):
         if not t > last:
@@ -129,18 +162,11 @@ def read_aruco_frames(path: str | Path, camera: str, layout: str, stamps: str | 
         if cam.width is not None and image.shape[::-1] != (cam.width, cam.height):
             raise FormatError(p, f"a frame of {image.shape[1]}x{image.shape[0]} px, the "
                               f"camera's is {cam.width}x{cam.height}")
-        pose = tracker.update(t, detect_markers(image, detector))
         capture.append(t)
-        poses.append(pose.world_T_camera if pose.world_T_camera is not None
-                     else np.full((4, 4), np.nan))
-        seen.append(pose.markers)
-        ambiguous.append(pose.ambiguous)
-        rms.append(pose.reprojection_px)
-        sigma.append(pose.position_sigma_m)
-        views.append(pose.corners(cam))
+        found.append(detect_markers(image, detector))
     if not capture:
         raise FormatError(p, "no frames")
     stamps_s = np.array(capture)
-    return MarkerStream("camera", stamps_s, stamps_s + latency_ms / 1000.0, np.array(poses),
-                        np.array(seen), np.array(ambiguous), np.array(rms), np.array(sigma),
-                        Corners.from_images(views, cam.focal_px))
+    return marker_stream("camera", stamps_s, stamps_s + latency_ms / 1000.0,
+                         DetectionLog.from_images(found), markers, cam,
+                         PoseLimits(min_markers=min_markers))

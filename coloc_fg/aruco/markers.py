@@ -109,6 +109,25 @@ class MarkerLayout:
         return corners
 
 
+def placed(layout: MarkerLayout, error_m: float, error_deg: float, rng: np.random.Generator,
+           wall_m: float = 0.0) -> MarkerLayout:
+    """``layout`` as placed by hand: each marker but the anchors off its planned pose by a
+    shift in its own plane (sigma ``error_m`` per axis) and a turn about its normal (sigma
+    ``error_deg``), as a sheet taped to a wall is, and off the planned plane by sigma
+    ``wall_m`` (a wall is flat to a few mm)."""
+    free = ~np.asarray(layout.anchor, bool)
+    if not free.any() or (error_m == 0 and error_deg == 0 and wall_m == 0):
+        return layout
+    k = int(free.sum())
+    turn = geo.rot_z(rng.normal(0.0, np.radians(error_deg), k))
+    shift = np.zeros((k, 3))
+    shift[:, :2] = rng.normal(0.0, error_m, (k, 2))
+    shift[:, 2] = rng.normal(0.0, wall_m, k)
+    poses = layout.world_T_marker.copy()
+    poses[free] = poses[free] @ geo.make_pose(turn, shift)
+    return MarkerLayout(layout.dictionary, layout.size_m, layout.ids, poses, layout.anchor)
+
+
 def room_layout(side_m: float = 7.0, spacing_m: float = 1.0,
                 heights_m: tuple[float, ...] = (1.2, 2.0), size_m: float = 0.2,
                 dictionary_name: str = "DICT_4X4_100") -> MarkerLayout:

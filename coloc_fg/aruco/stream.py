@@ -7,6 +7,11 @@ calibrated offset is ``camera_T_eye`` (the inverse of the camera's offset from t
 ``eye_T_camera``), so everything that consumes mocap consumes it unchanged. With fixed
 cameras in the room (``room_cameras``) the body is the cube of markers on the headset, its
 pose fused from the cameras' (:mod:`coloc_fg.aruco.fusion`), the offset ``cube_T_eye``.
+
+A headset camera's stream keeps what the detector found in each image, so that its poses can
+be solved again on another layout (:func:`relocated`: the markers as mapped,
+:mod:`coloc_fg.aruco.mapping`); :func:`marker_stream` solves them, image after image, for
+the simulator and for a recording's frames alike.
 """
 
 from __future__ import annotations
@@ -19,6 +24,10 @@ import numpy as np
 from ..corners import Corners
 from ..geometry import FloatArray
 from ..reference import ReferenceSamples, ReferenceStream
+from .camera import Camera
+from .detect import DetectionLog
+from .markers import MarkerLayout
+from .pose import PoseLimits, PoseTracker
 
 
 @dataclass(frozen=True)
@@ -37,13 +46,18 @@ class MarkerStream(ReferenceStream):
     #: the corners each pose rests on (the headset camera's; None: not kept, as for the
     #: room cameras, whose poses are fused from several cameras')
     corners: Corners | None = None
+    #: what the detector found in each image (the headset camera's; None: not kept), from
+    #: which :func:`relocated` solves the poses again on another layout
+    detections: DetectionLog | None = None
 
     kind = "aruco"
 
     def __post_init__(self) -> None:
-        if self.corners is not None and len(self.corners) != len(self.capture_stamps):
-            raise ValueError(f"MarkerStream.corners: {len(self.corners)} rows for "
-                             f"{len(self.capture_stamps)} observations")
+        for name in ("corners", "detections"):
+            rows = getattr(self, name)
+            if rows is not None and len(rows) != len(self.capture_stamps):
+                raise ValueError(f"MarkerStream.{name}: {len(rows)} rows for "
+                                 f"{len(self.capture_stamps)} observations")
 
     @property
     def measured(self) -> np.ndarray:
@@ -55,3 +69,39 @@ class MarkerStream(ReferenceStream):
         if self.corners is None:
             return s
         return dataclasses.replace(s, corners=self.corners.take(self.measured))
+
+
+def marker_stream(body: str, capture_stamps: FloatArray, arrival_stamps: FloatArray,
+                  detections: DetectionLog, layout: MarkerLayout, camera: Camera,
+                  limits: PoseLimits | None = None) -> MarkerStream:
+    """The camera's poses on ``layout`` from what it detected in each image (captured at
+    ``capture_stamps``, on its clock), image after image (:class:`PoseTracker`)."""
+    tracker = PoseTracker(layout, camera, limits)
+    n = len(detections)
+    poses = np.full((n, 4, 4), np.nan)
+    markers = np.zeros(n, int)
+    ambiguous = np.zeros(n, bool)
+    rms = np.full(n, np.nan)
+    sigma = np.full(n, np.inf)
+    views = []
+    for k in range(n):
+        pose = tracker.update(float(capture_stamps[k]), detections.image(k))
+        if pose.world_T_camera is not None:
+            poses[k] = pose.world_T_camera
+        markers[k], ambiguous[k], rms[k] = pose.markers, pose.ambiguous, pose.reprojection_px
+        sigma[k] = pose.position_sigma_m
+        views.append(pose.corners(camera))
+    return MarkerStream(body, np.asarray(capture_stamps, float),
+                        np.asarray(arrival_stamps, float), poses, markers, ambiguous, rms,
+                        sigma, Corners.from_images(views, camera.focal_px), detections)
+
+
+def relocated(stream: MarkerStream, layout: MarkerLayout, camera: Camera,
+              limits: PoseLimits | None = None) -> MarkerStream:
+    """``stream`` with its poses solved again on ``layout`` (a mapped one) from its
+    detections."""
+    if stream.detections is None:
+        raise ValueError(f"the marker stream of {stream.body!r} keeps no detections to solve "
+                         "its poses again from (the room cameras' streams do not)")
+    return marker_stream(stream.body, stream.capture_stamps, stream.arrival_stamps,
+                         stream.detections, layout, camera, limits)

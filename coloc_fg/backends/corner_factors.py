@@ -94,16 +94,21 @@ def _moved(q: FloatArray) -> FloatArray:
     return np.concatenate([geo.skew(q), np.broadcast_to(-np.eye(3), (len(q), 3, 3))], axis=2)
 
 
-def corner_factor(key: int, corners: CornerView, capture: Capture, tilt: FloatArray | int,
-                  dt: float | int, sigma_px: float, loss: RobustLoss,
-                  dt_is_key: bool = False):
+class Unknown(NamedTuple):
+    """A state of the graph, by its key, where a corner factor may take a known value."""
+
+    key: int
+
+
+def corner_factor(key: int, corners: CornerView, capture: Capture, tilt: FloatArray | Unknown,
+                  dt: float | Unknown, sigma_px: float, loss: RobustLoss):
     """The corners of one image as one ``gtsam.CustomFactor`` (module docstring) on the Pose3
-    ``key`` (``world_T_track``), on ``tilt`` if it is a key rather than a pose (4, 4), and on
-    ``dt`` if ``dt_is_key`` (a Vector1 of seconds) rather than a time [s]."""
+    ``key`` (``world_T_track``), and on ``tilt`` (a Pose3) and ``dt`` (a Vector1 of seconds)
+    where they are :class:`Unknown` rather than a pose (4, 4) and a time [s]."""
     import gtsam
 
-    tilt_is_key = not isinstance(tilt, np.ndarray)
-    keys = [key] + ([int(tilt)] if tilt_is_key else []) + ([int(dt)] if dt_is_key else [])
+    tilt_is_key, dt_is_key = isinstance(tilt, Unknown), isinstance(dt, Unknown)
+    keys = [key] + ([tilt.key] if tilt_is_key else []) + ([dt.key] if dt_is_key else [])
     points, seen = corners.world_xyz, corners.normalised
 
     def error(this, values, H):

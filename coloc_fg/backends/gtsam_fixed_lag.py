@@ -41,7 +41,7 @@ from .. import geometry as geo
 from ..drift import about_the_eye_tangent
 from ..errors import ColocError
 from ..factors import RobustLoss, robust_noise
-from .corner_factors import Capture, corner_factor
+from .corner_factors import Capture, Unknown, corner_factor
 from .level import LevelFilter, Measurement
 
 #: the sigma of a keyframe's x, y, z [m] and yaw [rad] in the prior that holds it level (none)
@@ -226,8 +226,7 @@ class GtsamFixedLag(LevelFilter):
                               self.measurements.body_T_eye, m.corners.focal_px)
             self.pending.add(corner_factor(self.key, m.corners, capture,
                                            *self._session_states(),
-                                           self.params.corner_sigma_px, self.params.robust,
-                                           self.params.refine_clock))
+                                           self.params.corner_sigma_px, self.params.robust))
             self.corners_added += len(m.corners.world_xyz)
         else:
             self.pending.add(g.PriorFactorPose3(self.key, self._pose3(m.xyz, m.yaw),
@@ -235,13 +234,13 @@ class GtsamFixedLag(LevelFilter):
         if self.current is None or start:
             self._flush()  # a first estimate at once
 
-    def _session_states(self) -> tuple[np.ndarray | int, float | int]:
+    def _session_states(self) -> tuple[np.ndarray | Unknown, float | Unknown]:
         """The offset's tilt and the capture instants' correction for a corner factor:
         the identity and zero, or (``refine_tilt``, ``refine_clock``) their keys, put in the
         graph with their priors the first time (and kept in the window by :meth:`_flush`)."""
         g, p = self.g, self.params
-        tilt: np.ndarray | int = np.eye(4)
-        dt: float | int = 0.0
+        tilt: np.ndarray | Unknown = np.eye(4)
+        dt: float | Unknown = 0.0
         if p.refine_tilt:
             if self.tilt is None:
                 self.tilt = np.eye(4)
@@ -250,7 +249,7 @@ class GtsamFixedLag(LevelFilter):
                 self.pending.add(g.PriorFactorPose3(self.tilt_key, g.Pose3(),
                                                     g.noiseModel.Diagonal.Sigmas(np.array(
                                                         [free, free] + [_HELD] * 4))))
-            tilt = self.tilt_key
+            tilt = Unknown(self.tilt_key)
         if p.refine_clock:
             if self.dt is None:
                 self.dt = 0.0
@@ -258,7 +257,7 @@ class GtsamFixedLag(LevelFilter):
                 self.pending.add(g.PriorFactorVector(self.dt_key, np.zeros(1),
                                                      g.noiseModel.Isotropic.Sigma(
                                                          1, p.clock_sigma_ms / 1000.0)))
-            dt = self.dt_key
+            dt = Unknown(self.dt_key)
         return tilt, dt
 
     def status(self):

@@ -1,4 +1,5 @@
-"""``coloc-fg aruco detect|calibrate-camera|print``: printed markers and real photos of them."""
+"""``coloc-fg aruco detect|calibrate-camera|print|map``: printed markers and real photos of
+them."""
 
 from __future__ import annotations
 
@@ -6,9 +7,15 @@ import argparse
 import json
 from pathlib import Path
 
+import numpy as np
+
+from .. import geometry as geo
 from ..aruco.camera import read_camera, write_camera
 from ..aruco.charuco import board_size, calibrate_camera, make_board
-from ..aruco.detect import detect_markers, make_detector, marker_poses, read_image
+from ..aruco.detect import DetectionLog, detect_markers, make_detector, marker_poses, read_image
+from ..aruco.frames import images_of
+from ..aruco.mapping import MappingParams, map_markers
+from ..aruco.markers import read_layout, room_layout, write_layout
 from ..aruco.printing import parse_ids, print_markers
 from ..errors import ConfigError
 
@@ -129,12 +136,85 @@ def _cmd_print(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_map(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "map", help="map hand-placed markers from frames of a walk around the room",
+        description="Detect the layout's markers in every frame (images, folders of them, "
+        "videos), map the markers that are not anchors (a bundle adjustment: every frame's "
+        "camera and every marker's corners; the anchors held, each marker's corners held to "
+        "its printed square) and write the layout with their mapped poses. A marker seen in "
+        "fewer than --min-images frames keeps its pose from the layout.")
+    p.add_argument("frames", nargs="+", metavar="FRAMES",
+                   help="image files, folders of frames or videos, in any order")
+    p.add_argument("--camera", required=True, type=Path,
+                   help="camera file (OpenCV FileStorage YAML)")
+    p.add_argument("--layout", required=True,
+                   help="the planned layout file (anchors marked), or 'room'")
+    p.add_argument("--out", required=True, type=Path, metavar="MAPPED.yaml",
+                   help="the mapped layout file (not the planned one)")
+    p.add_argument("--wall-sigma-m", type=_positive,
+                   help="how far a marker may be off the plane of its planned pose (a flat "
+                   "wall) [m]; default: no such prior")
+    p.add_argument("--min-images", type=int, default=MappingParams.min_images,
+                   help="frames a marker must be seen in to be mapped (default %(default)s)")
+    p.add_argument("--json", action="store_true", help="the report as one JSON object")
+    p.set_defaults(func=_cmd_map)
+
+
+def _cmd_map(args: argparse.Namespace) -> int:
+    planned = room_layout() if args.layout == "room" else read_layout(args.layout)
+    if args.layout != "room" and args.out.resolve() == Path(args.layout).resolve():
+        raise ConfigError(f"--out {args.out} is the planned layout; write the map elsewhere")
+    camera = read_camera(args.camera)
+    params = MappingParams(wall_sigma_m=args.wall_sigma_m, min_images=args.min_images)
+    detector = make_detector(planned.dictionary)
+    found = [detect_markers(image, detector) for path in args.frames
+             for _, image in images_of(path)]
+    result = map_markers([(DetectionLog.from_images(found), camera)], planned, params)
+    write_layout(args.out, result.layout)
+    report = _map_report(planned, result, len(found))
+    if args.json:
+        print(json.dumps(report))
+        return 0
+    rare = [m["id"] for m in report["markers"] if not m["anchor"] and not m["mapped"]]
+    print(f"{len(found)} frame(s), {result.images_used} with two markers of the layout or more;"
+          f" {int(result.mapped.sum())} of {len(planned)} markers mapped "
+          f"({sum(planned.anchor)} anchors held"
+          + (f"; seen too rarely, kept as planned: {rare}" if rare else "")
+          + f"), RMS reprojection {result.reprojection_px:.3f} px")
+    for m in report["markers"]:
+        if m["mapped"]:
+            print(f"  id {m['id']:4d}  moved {m['moved_mm']:6.1f} mm, turned "
+                  f"{m['turned_deg']:5.2f} deg from the layout; sigma {m['sigma_mm']:.1f} mm "
+                  f"(seen in {m['images']} frames)")
+    print(f"wrote {args.out}")
+    return 0
+
+
+def _map_report(planned, result, frames: int) -> dict:
+    """What ``coloc-fg aruco map`` prints: per marker, how far the map moved it."""
+    markers = []
+    for row, marker_id in enumerate(planned.ids):
+        miss = geo.inverse(planned.world_T_marker[row]) @ result.layout.world_T_marker[row]
+        m = {"id": int(marker_id), "anchor": bool(planned.anchor[row]),
+             "mapped": bool(result.mapped[row]), "images": int(result.images[row])}
+        if m["mapped"]:
+            m |= {"moved_mm": round(1000 * float(np.linalg.norm(miss[:3, 3])), 3),
+                  "turned_deg": round(float(np.degrees(geo.rotation_angle(miss))), 4),
+                  "sigma_mm": round(1000 * float(result.position_sigma_m[row]), 3)}
+        markers.append(m)
+    return {"frames": frames, "used": result.images_used,
+            "reprojection_px": round(result.reprojection_px, 4), "markers": markers}
+
+
 def add_commands(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("aruco", help="ArUco markers: detect in images, calibrate a camera, "
-                       "print markers",
+                       "print markers, map them",
                        description="Printed ArUco markers as a reference: find them in real "
-                       "photos, calibrate a camera from ChArUco photos, print markers.")
+                       "photos, calibrate a camera from ChArUco photos, print markers, map "
+                       "hand-placed markers from frames of a walk.")
     group = p.add_subparsers(dest="aruco_command", required=True, metavar="ACTION")
     _add_detect(group)
     _add_calibrate_camera(group)
     _add_print(group)
+    _add_map(group)

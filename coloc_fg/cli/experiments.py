@@ -9,7 +9,7 @@ from pathlib import Path
 
 import yaml
 
-from ..compare import compare_folder, format_comparison, write_comparison
+from ..compare import compare_folder, format_comparison, mapping_summary, write_comparison
 from ..config import dump_config, load_config
 from ..engine import make_engine
 from ..errors import ConfigError
@@ -168,7 +168,8 @@ def _add_compare(sub: argparse._SubParsersAction) -> None:
         description="Per scenario (and per swept value) each strategy's mean of a metric "
         "with a 95 %% bootstrap interval over seeds and runs, and its paired difference to "
         "the baseline on the same runs with a Wilcoxon signed-rank p-value, Holm-corrected. "
-        "Prints the table; writes DIR/compare_<metric>.csv and .png.",
+        "Prints the table (and the marker mapping's errors, if markers were mapped); writes "
+        "DIR/compare_<metric>.csv and .png.",
     )
     p.add_argument("dir", help="a results folder of coloc-fg run or coloc-fg sweep")
     p.add_argument("--metric", default="ate_rmse", help="default: ate_rmse")
@@ -180,6 +181,9 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     folder = Path(args.dir)
     table = compare_folder(folder, args.metric, args.baseline)
     print(format_comparison(table))
+    mapping = mapping_summary(folder, table.keys)
+    if mapping:
+        print("\n" + "\n".join(mapping).rstrip())
     written = write_comparison(folder, table)
     print("wrote " + ", ".join(str(f) for f in written))
     return 0

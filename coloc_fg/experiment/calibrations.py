@@ -2,14 +2,23 @@
 calibrated by every method of ``calibration.compare``, and the calibration the sessions use.
 
 The clock offset the pair methods use is estimated once per recording (cross-correlation),
-the same for all of them; the graph estimates its own.
+the same for all of them; the graph estimates its own. With markers as the reference and
+``calibration.map_markers``, the markers but the anchors are first mapped from all users'
+calibration recordings of the run together, and every pose (the recordings', the run's) is
+solved again on the map.
 """
 
 from __future__ import annotations
 
+import dataclasses
+from typing import NamedTuple
+
 import numpy as np
 
 from .. import geometry as geo
+from ..aruco.mapping import map_markers
+from ..aruco.markers import MarkerLayout
+from ..aruco.stream import relocated
 from ..calibration import (
     CalibrationMethod,
     CalibrationResult,
@@ -23,7 +32,7 @@ from ..clock import ClockModel
 from ..config import ExperimentConfig, ScenarioSpec
 from ..geometry import FloatArray
 from ..sim import SimConfig, simulate
-from ..sim.scenario import CALIBRATION, Scenario, SimUser
+from ..sim.scenario import CALIBRATION, Scenario, SimUser, placed_layout
 from .rows import CalibrationRow
 
 Calibration = tuple[FloatArray, ClockModel]  #: body_T_eye and the clock a session uses
@@ -105,19 +114,66 @@ def predicted_errors(res: CalibrationResult, truth: FloatArray, clock_error_s: f
     return rows
 
 
+class RunCalibration(NamedTuple):
+    """What the calibration step gives a run."""
+
+    users: list[Calibration]  #: per user, the calibration the session uses
+    rows: list[CalibrationRow]  #: the comparison's (and the marker mapping's)
+    #: the mapped markers the run's poses are to be solved on (None: as simulated)
+    layout: MarkerLayout | None = None
+
+
+def _map(cfg: ExperimentConfig, spec: ScenarioSpec, recordings: list[SimUser], seed: int,
+         run_id: int) -> tuple[list[SimUser], MarkerLayout, list[CalibrationRow]]:
+    """The markers mapped from the calibration recordings (``calibration.map_markers``), the
+    recordings' poses solved again on them, and the rows of the mapping: per mapped marker
+    (the user column names it), its error as planned and as mapped."""
+    model = cfg.aruco
+    camera, planned = model.camera(), model.layout.build()
+    found = map_markers([(r.reference.detections, camera) for r in recordings], planned,
+                        cfg.calibration.mapping)
+    truth = placed_layout(model, seed)
+    rows = [CalibrationRow(cfg.experiment, spec.name, run_id, "room", "mapped", metric,
+                           value, unit)
+            for metric, value, unit in (("markers_mapped", int(found.mapped.sum()), "1"),
+                                        ("mapping_reprojection", found.reprojection_px, "px"))]
+    for row in np.flatnonzero(found.mapped):
+        name = f"marker{planned.ids[row]}"
+        for method, layout in (("planned", planned), ("mapped", found.layout)):
+            miss = geo.inverse(layout.world_T_marker[row]) @ truth.world_T_marker[row]
+            rows += [CalibrationRow(cfg.experiment, spec.name, run_id, name, method, metric,
+                                    value, unit) for metric, value, unit in (
+                ("marker_position_error", float(np.linalg.norm(miss[:3, 3])), "m"),
+                ("marker_rotation_error", float(np.degrees(geo.rotation_angle(miss))), "deg"))]
+        rows.append(CalibrationRow(cfg.experiment, spec.name, run_id, name, "mapped",
+                                   "marker_position_sigma", float(found.position_sigma_m[row]),
+                                   "m"))
+    moved = [dataclasses.replace(r, reference=relocated(r.reference, found.layout, camera,
+                                                        model.pose_limits))
+             for r in recordings]
+    return moved, found.layout, rows
+
+
 def calibrate_run(cfg: ExperimentConfig, spec: ScenarioSpec, sc: Scenario, seed: int,
-                  run: int, run_id: int) -> tuple[list[Calibration], list[CalibrationRow]]:
-    """Per user: the calibration the session uses, and the rows of the comparison."""
+                  run: int, run_id: int) -> RunCalibration:
+    """Per user: the calibration the session uses, and the rows of the comparison; with
+    ``calibration.map_markers``, the markers mapped first."""
     chosen_method = cfg.calibration.method
     methods = list(dict.fromkeys(
         [*cfg.calibration.compare,
          *([chosen_method] if chosen_method != "truth" else [])]))
     truth_clock = cfg.reference_model.clock
-    if not methods:
-        return [(u.truth.body_T_eye, truth_clock) for u in sc.users], []
-    rows = []
+    mapping = cfg.calibration.map_markers
+    if not methods and not mapping:
+        return RunCalibration([(u.truth.body_T_eye, truth_clock) for u in sc.users], [])
+    rows: list[CalibrationRow] = []
     chosen = []
-    per_user = _calibrate_all(cfg, _recordings(cfg, sc, seed, run), methods)
+    recordings = _recordings(cfg, sc, seed, run)
+    layout = None
+    if mapping:
+        recordings, layout, rows = _map(cfg, spec, recordings, seed, run_id)
+    per_user = _calibrate_all(cfg, recordings, methods) if methods \
+        else [{} for _ in recordings]
     for user, results in zip(sc.users, per_user, strict=True):
         for method, res in results.items():
             if method not in cfg.calibration.compare:
@@ -137,5 +193,5 @@ def calibrate_run(cfg: ExperimentConfig, spec: ScenarioSpec, sc: Scenario, seed:
         else:
             best = results[chosen_method]
             chosen.append((best.body_T_eye, best.clock))
-    return chosen, rows
+    return RunCalibration(chosen, rows, layout)
 

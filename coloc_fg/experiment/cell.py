@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 from threadpoolctl import threadpool_limits
 
+from ..aruco.stream import relocated
 from ..calibration import calibrate, reestimate_clock
 from ..clock import ClockModel
 from ..config import ExperimentConfig, ScenarioSpec
@@ -119,7 +120,12 @@ def run_simulated(cell: Cell) -> CellResult:
     cfg, spec, run_id = cell.experiment, cell.scenario, cell.run_id
     sc = simulate(spec.motion or spec.name, sim_config(cfg, spec), seed=cell.seed,
                   run=cell.run)
-    calibrations, cal_rows = calibrate_run(cfg, spec, sc, cell.seed, cell.run, run_id)
+    calibrations, cal_rows, layout = calibrate_run(cfg, spec, sc, cell.seed, cell.run, run_id)
+    if layout is not None:  # the markers mapped: the run's poses solved on the map
+        camera = cfg.aruco.camera()
+        sc = dataclasses.replace(sc, users=[dataclasses.replace(
+            u, reference=relocated(u.reference, layout, camera, cfg.aruco.pose_limits))
+            for u in sc.users])
     rows: list[Row] = []
     users = [_user_run(user, cfg.reference_model.clock) for user in sc.users]
     links = receive_links(simulate_links(sc.stamps, len(sc.users), cfg.network,

@@ -4,6 +4,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -87,6 +88,7 @@ def format_tables(rows: list[Row], calibration_rows: list[CalibrationRow],
             lines.append(f"  {m:<12} error {t:.2f} mm / "
                          f"{mean_of(m, 'calib_rotation_error'):.3f} deg")
         lines.append("")
+    lines += mapping_lines((r.scenario, r.method, r.metric, r.value) for r in calibration_rows)
     recorded = sorted({(r.scenario, r.method) for r in calibration_rows
                        if r.metric == "clock_offset"})
     if recorded:
@@ -102,6 +104,32 @@ def format_tables(rows: list[Row], calibration_rows: list[CalibrationRow],
                 f"{1000 * get('calib_residual'):.2f} mm")
         lines.append("")
     return "\n".join(lines)
+
+
+def mapping_lines(items: Iterable[tuple[str, str, str, float]]) -> list[str]:
+    """The marker mapping's errors per group (a scenario; with a sweep's values), mean and
+    worst over markers and runs, as planned and as mapped, from ``(group, method, metric,
+    value)`` of its calibration rows."""
+    values: dict[tuple[str, str, str], list[float]] = {}
+    for group, method, metric, value in items:
+        if metric in ("marker_position_error", "marker_rotation_error"):
+            values.setdefault((group, method, metric), []).append(value)
+    groups = list(dict.fromkeys(g for g, _, _ in values))
+    if not groups:
+        return []
+    lines = ["marker mapping: error of the markers' positions [mm] and rotations [deg], "
+             "mean / worst over the markers mapped in every run (their count)"]
+    width = max(12, *(len(g) for g in groups))
+    for group in groups:
+        cells = []
+        for method in ("planned", "mapped"):
+            pos = np.array(values[(group, method, "marker_position_error")])
+            rot = np.array(values[(group, method, "marker_rotation_error")])
+            cells.append(f"{method} {1000 * pos.mean():.2f} / {1000 * pos.max():.2f} mm, "
+                         f"{rot.mean():.3f} / {rot.max():.3f} deg")
+        count = len(values[(group, "mapped", "marker_position_error")])
+        lines.append(f"  {group:<{width}} {count:4d}: " + "; ".join(cells))
+    return [*lines, ""]
 
 
 def write_outputs(folder: Path, cfg: ExperimentConfig, rows: list[Row],

@@ -3,7 +3,10 @@
 ``results.csv``: one row per (scenario, run, user, strategy, metric):
 ``experiment,scenario,run,user,strategy,metric,value,unit``.
 ``calibration.csv``: one row per (scenario, run, user, calibration method, metric):
-``experiment,scenario,run,user,method,metric,value,unit``.
+``experiment,scenario,run,user,method,metric,value,unit``. The marker mapping's rows
+(``calibration.map_markers``) name the marker in the user column (``marker12``; ``room``
+for the whole map) and ``planned`` or ``mapped`` as the method: the layout as planned or
+as mapped, against the markers as placed.
 Values are written with full float precision (``repr``), so reading them back gives the very
 same numbers.
 """
@@ -38,7 +41,7 @@ class Row:
 
 @dataclass(frozen=True)
 class CalibrationRow:
-    """One figure of one user's calibration by one method."""
+    """One figure of one user's calibration by one method (or of one marker's mapping)."""
 
     experiment: str
     scenario: str

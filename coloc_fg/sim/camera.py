@@ -22,6 +22,11 @@ Two modes give the markers each image shows:
 Either way the pose comes from the corners by the same PnP
 (:class:`~coloc_fg.aruco.pose.PoseTracker`), so the flips of single markers arise from the
 corners in both.
+
+The camera sees the room's markers where they were placed (``layout.placement_error_m``,
+``placement_error_deg``, ``wall_error_m``: by hand, off the plan; the anchors exact), and
+the poses are solved on the layout the pipeline knows (the plan, or the map of
+:mod:`coloc_fg.aruco.mapping`).
 """
 
 from __future__ import annotations
@@ -35,17 +40,16 @@ from scipy.spatial.transform import Rotation
 
 from .. import geometry as geo
 from ..aruco.camera import Camera
-from ..aruco.detect import detect_markers, make_detector
-from ..aruco.markers import MarkerLayout, room_layout
-from ..aruco.pose import PoseLimits, PoseTracker
-from ..aruco.stream import MarkerStream
+from ..aruco.detect import DetectionLog, Detections, detect_markers, make_detector
+from ..aruco.markers import MarkerLayout, placed, room_layout
+from ..aruco.pose import PoseLimits
+from ..aruco.stream import MarkerStream, marker_stream
 from ..clock import ClockModel
-from ..corners import Corners
 from ..errors import ConfigError
 from .capture import arrival_times, capture_times
 from .detection_model import DetectionModel, FastDetector, image_motion
 from .render import Lighting, MarkerRenderer
-from .room_cameras import CameraRig, MarkerCube, RoomCameras, RoomObserver, Sighting
+from .room_cameras import CameraRig, MarkerCube, RoomCameras, RoomObserver
 
 FloatArray = geo.FloatArray
 Setup = Literal["headset_camera", "room_cameras"]
@@ -64,10 +68,32 @@ class LayoutSpec:
     side_m: float = 7.0  #: the square room's side
     spacing_m: float = 1.0  #: between markers along a wall
     heights_m: tuple[float, ...] = (1.2, 2.0)
+    #: how far the markers but the anchors were placed from the layout's poses by hand:
+    #: sigma of a shift in the wall's plane, per axis [m], and of a turn about the marker's
+    #: normal [deg] (:func:`~coloc_fg.aruco.markers.placed`); drawn once per seed. The
+    #: pipeline knows the layout as planned unless it maps them (``calibration.map_markers``)
+    placement_error_m: float = 0.0
+    placement_error_deg: float = 0.0
+    wall_error_m: float = 0.0  #: sigma of their offset off the planned plane [m]
+
+    def __post_init__(self) -> None:
+        if not (0.0 <= self.placement_error_m <= 1.0 and 0.0 <= self.placement_error_deg
+                <= 45.0 and 0.0 <= self.wall_error_m <= 1.0):
+            raise ConfigError(f"LayoutSpec.placement_error_m and wall_error_m must be in "
+                              f"[0, 1] m and placement_error_deg in [0, 45], got "
+                              f"{self.placement_error_m}, {self.wall_error_m}, "
+                              f"{self.placement_error_deg}")
 
     def build(self) -> MarkerLayout:
+        """The layout as planned (what the pipeline knows)."""
         return room_layout(self.side_m, self.spacing_m, tuple(self.heights_m), self.size_m,
                            self.dictionary)
+
+    def placed(self, rng: np.random.Generator) -> MarkerLayout:
+        """The layout as the markers were placed (the truth; the planned one without an
+        error)."""
+        return placed(self.build(), self.placement_error_m, self.placement_error_deg, rng,
+                      self.wall_error_m)
 
 
 @dataclass(frozen=True)
@@ -154,7 +180,7 @@ class ArucoModel:
 
 
 class _HeadsetObserver:
-    """The headset camera on the room's markers, image after image."""
+    """The headset camera on the room's markers (as placed), image after image."""
 
     def __init__(self, model: ArucoModel, camera: Camera, layout: MarkerLayout,
                  world_T_camera: FloatArray, start: FloatArray, end: FloatArray):
@@ -166,18 +192,13 @@ class _HeadsetObserver:
             self.detector = make_detector(layout.dictionary)
         else:
             self.fast = FastDetector(camera, layout, model.detection)
-        self.tracker = PoseTracker(layout, camera, model.pose_limits)
 
-    def observe(self, i: int, stamp: float, rng: np.random.Generator) -> Sighting:
+    def observe(self, i: int, rng: np.random.Generator) -> Detections:
         motion = image_motion(self.camera, self.layout, self.start[i], self.end[i])
         if self.mode == "rendered":
-            det = detect_markers(self.renderer.render(self.camera_T_world[i], motion, rng),
-                                 self.detector)
-        else:
-            det = self.fast.detect(self.camera_T_world[i], motion, rng)
-        pose = self.tracker.update(stamp, det)
-        return Sighting(pose.world_T_camera, pose.markers, pose.ambiguous, pose.reprojection_px,
-                        pose.position_sigma_m, pose.corners(self.camera))
+            return detect_markers(self.renderer.render(self.camera_T_world[i], motion, rng),
+                                  self.detector)
+        return self.fast.detect(self.camera_T_world[i], motion, rng)
 
 
 def simulate_aruco(
@@ -190,10 +211,12 @@ def simulate_aruco(
     layout: MarkerLayout | None = None,
     rig: CameraRig | None = None,
     user: int = 0,
+    known: MarkerLayout | None = None,
 ) -> MarkerStream:
     """The reference body's poses from the markers the cameras see over the span of
     ``stamps``: the headset camera's (``camera_T_eye`` as ``body_T_eye``; ``layout``: the
-    room's markers, by default ``model.layout``'s) or the cube's on user ``user``'s headset
+    room's markers as placed, by default ``model.layout``'s; ``known``: the layout the poses
+    are solved on, by default ``layout``) or the cube's on user ``user``'s headset
     (``room_cameras``: ``cube_T_eye``; ``rig``: the room cameras, by default
     ``model.room``'s exactly calibrated).
 
@@ -206,32 +229,31 @@ def simulate_aruco(
     t_lo = np.maximum(capture - half, stamps[0])
     t_hi = np.minimum(capture + half, stamps[-1])
     poses_at = [world_T_eye(t) @ eye_T_body for t in (capture, t_lo, t_hi)]
-    observer: _HeadsetObserver | RoomObserver
-    if model.setup == "room_cameras":
-        rig = rig if rig is not None else model.room.build(model.layout.side_m)
-        observer = RoomObserver(rig, model.cube.layout(user), camera, model.mode,
-                                model.pose_limits, model.detection, model.pixel_noise,
-                                *poses_at)
-    else:
+    n = len(capture)
+    frame_rngs = rng.spawn(n) if model.mode == "rendered" else None
+    camera_clock = capture + model.clock.offset_at(capture)
+    if model.setup == "headset_camera":
         layout = layout if layout is not None else model.layout.build()
         observer = _HeadsetObserver(model, camera, layout, *poses_at)
-    n = len(capture)
+        found = [observer.observe(i, rng if frame_rngs is None else frame_rngs[i])
+                 for i in range(n)]
+        arrival = arrival_times(capture, model.latency_ms, model.latency_jitter_ms, rng)
+        return marker_stream(body, camera_clock, arrival, DetectionLog.from_images(found),
+                             known if known is not None else layout, camera,
+                             model.pose_limits)
+    rig = rig if rig is not None else model.room.build(model.layout.side_m)
+    room = RoomObserver(rig, model.cube.layout(user), camera, model.mode, model.pose_limits,
+                        model.detection, model.pixel_noise, *poses_at)
     poses = np.full((n, 4, 4), np.nan)
     markers = np.zeros(n, int)
     ambiguous = np.zeros(n, bool)
     rms = np.full(n, np.nan)
     sigma = np.full(n, np.inf)
-    views: list[tuple[FloatArray, FloatArray] | None] = []
-    frame_rngs = rng.spawn(n) if model.mode == "rendered" else None
     for i in range(n):
-        seen = observer.observe(i, capture[i], rng if frame_rngs is None else frame_rngs[i])
+        seen = room.observe(i, capture[i], rng if frame_rngs is None else frame_rngs[i])
         markers[i], ambiguous[i], rms[i] = seen.markers, seen.ambiguous, seen.reprojection_px
         sigma[i] = seen.position_sigma_m
-        views.append(seen.corners)
         if seen.world_T_body is not None:
             poses[i] = seen.world_T_body
     arrival = arrival_times(capture, model.latency_ms, model.latency_jitter_ms, rng)
-    corners = Corners.from_images(views, camera.focal_px) \
-        if model.setup == "headset_camera" else None
-    return MarkerStream(body, capture + model.clock.offset_at(capture), arrival, poses,
-                        markers, ambiguous, rms, sigma, corners)
+    return MarkerStream(body, camera_clock, arrival, poses, markers, ambiguous, rms, sigma)

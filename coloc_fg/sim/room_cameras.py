@@ -42,16 +42,13 @@ FACES = 5  #: markers on a cube: top, front, back, left, right
 
 
 class Sighting(NamedTuple):
-    """What one image (or one synchronised set of them) tells of the reference body."""
+    """What one synchronised set of the room cameras' images tells of a cube."""
 
     world_T_body: FloatArray | None
     markers: int  #: markers the pose rests on
     ambiguous: bool  #: a lone marker's flip could not be told (no pose)
     reprojection_px: float  #: RMS corner reprojection error of the pose
     position_sigma_m: float  #: the largest sigma of its position (inf: no pose)
-    #: the corners the pose rests on, (world points (K, 3), normalised image points (K, 2))
-    #: (:mod:`coloc_fg.corners`); None without a pose or where several cameras' are fused
-    corners: tuple[FloatArray, FloatArray] | None = None
 
 
 @dataclass(frozen=True)

@@ -20,6 +20,7 @@ from typing import Literal
 import numpy as np
 
 from .. import geometry as geo
+from ..aruco.markers import MarkerLayout
 from ..errors import ConfigError
 from ..reference import ReferenceStream
 from ..trajectory import Trajectory
@@ -41,6 +42,8 @@ _SEED_INDEX = {name: i for i, name in enumerate((*SCENARIOS, CALIBRATION, RECORD
 #: the room cameras' calibration errors depend on the seed only: the lab's cameras are the
 #: same in every run and calibration recording of a seed
 _ROOM_SEED_INDEX = len(_SEED_INDEX)
+#: so do the hand-placed markers' poses
+_LAYOUT_SEED_INDEX = _ROOM_SEED_INDEX + 1
 FloatArray = geo.FloatArray
 
 
@@ -153,6 +156,12 @@ def _single_user_segments(name: str, cfg: SimConfig) -> list[pa.Segment]:
     return make(reps, cfg.walk)
 
 
+def placed_layout(model: ArucoModel, seed: int) -> MarkerLayout:
+    """The room's markers as placed in the runs of ``seed`` (``headset_camera``; the lab's
+    markers are the same in every run and calibration recording of a seed)."""
+    return model.layout.placed(np.random.default_rng([seed, _LAYOUT_SEED_INDEX]))
+
+
 def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 0,
              body_T_eye: list[FloatArray] | None = None, user_seeds: list[int] | None = None,
              workers: int | None = None) -> Scenario:
@@ -196,7 +205,9 @@ def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 
 
     markers = cfg.aruco if cfg.reference == "aruco" else None
     room = markers is not None and markers.setup == "room_cameras"
-    layout = markers.layout.build() if markers is not None and not room else None
+    layout = known = None
+    if markers is not None and not room:
+        layout, known = placed_layout(markers, seed), markers.layout.build()
     rig = None
     if room:
         for i in range(n_users):  # every user's cube has its ids, before any is simulated
@@ -237,7 +248,7 @@ def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 
         if markers is not None:
             reference = simulate_aruco(stamps, body.eye_at, offset, markers, rng,
                                        body=f"user{i + 1}_{markers.body}", layout=layout,
-                                       rig=rig, user=i)
+                                       rig=rig, user=i, known=known)
         else:
             reference = simulate_mocap(stamps, body.eye_at, offset, cfg.mocap, rng,
                                        body=f"user{i + 1}")

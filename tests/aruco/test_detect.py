@@ -6,6 +6,7 @@ import pytest
 from coloc_fg import geometry as geo
 from coloc_fg.aruco.camera import Camera, read_camera
 from coloc_fg.aruco.detect import (
+    DetectionLog,
     Detections,
     detect_markers,
     make_detector,
@@ -66,3 +67,17 @@ def test_unreadable_images_are_named(tmp_path):
         read_image(bad)
     with pytest.raises(ColocError, match="no such image"):
         read_image(tmp_path / "missing.png")
+
+
+def test_a_log_of_detections_gives_each_image_back():
+    rng = np.random.default_rng(0)
+    images = [Detections(np.array([3, 7]), rng.normal(size=(2, 4, 2))), Detections.empty(),
+              Detections(np.array([1]), rng.normal(size=(1, 4, 2)))]
+    log = DetectionLog.from_images(images)
+    assert len(log) == 3 and list(log.offsets) == [0, 2, 2, 3]
+    for k, d in enumerate(images):
+        np.testing.assert_array_equal(log.image(k).ids, d.ids)
+        np.testing.assert_array_equal(log.image(k).corners, d.corners)
+    assert len(DetectionLog.from_images([])) == 0
+    with pytest.raises(ValueError, match="DetectionLog: expected offsets"):
+        DetectionLog(np.array([0, 2]), np.zeros(1, int), np.zeros((1, 4, 2)))

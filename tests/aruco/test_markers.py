@@ -10,6 +10,7 @@ from coloc_fg.aruco.markers import (
     dictionary_size,
     facing,
     marker_corners,
+    placed,
     room_layout,
 )
 from coloc_fg.errors import ConfigError
@@ -45,6 +46,24 @@ def test_the_default_room():
     assert np.all(np.einsum("ij,ij->i", layout.world_T_marker[:, :2, 2], to_centre) > 0.5)
     corners = layout.world_corners()
     np.testing.assert_allclose(np.linalg.norm(corners[:, 0] - corners[:, 1], axis=1), 0.2)
+
+
+def test_hand_placed_markers_move_in_their_walls_plane_and_the_anchors_stay():
+    room = room_layout()
+    anchor = np.asarray(room.anchor)
+    moved = placed(room, 0.05, 5.0, np.random.default_rng(0))
+    miss = geo.inverse(room.world_T_marker) @ moved.world_T_marker
+    np.testing.assert_array_equal(moved.world_T_marker[anchor], room.world_T_marker[anchor])
+    shift = np.linalg.norm(miss[~anchor, :2, 3], axis=1)
+    assert 0.03 < np.sqrt(np.mean(shift ** 2)) / np.sqrt(2) < 0.07  # sigma 5 cm per axis
+    np.testing.assert_allclose(miss[:, 2, 3], 0.0, atol=1e-12)  # in the plane
+    np.testing.assert_allclose(miss[:, 2, 2], 1.0)  # turned about the normal only
+    turn = np.degrees(np.arctan2(miss[~anchor, 1, 0], miss[~anchor, 0, 0]))
+    assert 3.0 < np.std(turn) < 7.0
+    assert placed(room, 0.0, 0.0, np.random.default_rng(0)) is room
+    off = placed(room, 0.0, 0.0, np.random.default_rng(0), wall_m=0.002)
+    depth = (geo.inverse(room.world_T_marker) @ off.world_T_marker)[~anchor, 2, 3]
+    assert 0.001 < np.std(depth) < 0.003
 
 
 @pytest.mark.parametrize("kwargs, message", [

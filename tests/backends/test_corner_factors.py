@@ -10,7 +10,7 @@ import pytest
 
 from coloc_fg import geometry as geo
 from coloc_fg.backends import DriftModel, make_backend
-from coloc_fg.backends.corner_factors import Capture, corner_factor, reprojection
+from coloc_fg.backends.corner_factors import Capture, Unknown, corner_factor, reprojection
 from coloc_fg.corners import CornerView
 from coloc_fg.errors import ConfigError
 from coloc_fg.factors import RobustLoss, robust_weights
@@ -97,8 +97,8 @@ def test_the_factor_whitens_and_weighs_each_corner_on_every_key(loss):
     values.insert(0, gtsam.Pose3(world_T_track))
     values.insert(1, gtsam.Pose3(tilt))
     values.insert(2, np.array([0.003]))
-    factor = corner_factor(0, CornerView(points, seen, capture.focal_px), capture, 1, 2,
-                           0.5, loss, dt_is_key=True)
+    factor = corner_factor(0, CornerView(points, seen, capture.focal_px), capture,
+                           Unknown(1), Unknown(2), 0.5, loss)
     assert list(factor.keys()) == [0, 1, 2]
     r, d_x, d_tilt, d_dt = reprojection(world_T_track, tilt, 0.003, capture, points, seen)
     root = np.sqrt(robust_weights(loss, np.linalg.norm(r / 0.5, axis=1)))
@@ -111,6 +111,12 @@ def test_the_factor_whitens_and_weighs_each_corner_on_every_key(loss):
     np.testing.assert_allclose(A[:, 6:12],
                                (d_tilt * (root / 0.5)[:, None, None]).reshape(-1, 6))
     np.testing.assert_allclose(A[:, 12], (d_dt[..., 0] * (root / 0.5)[:, None]).ravel())
+    # known values are not keys: the tilt and the clock as given
+    view = CornerView(points, seen, capture.focal_px)
+    assert list(corner_factor(0, view, capture, tilt, 0.003, 0.5, loss).keys()) == [0]
+    held = corner_factor(0, view, capture, Unknown(1), 0.003, 0.5, loss)
+    assert list(held.keys()) == [0, 1]
+    np.testing.assert_allclose(held.unwhitenedError(values), factor.unwhitenedError(values))
 
 
 def _session(noise: bool, seed=0, scenario="multi_user"):

@@ -6,6 +6,7 @@ import pytest
 from coloc_fg.config import load_config
 from coloc_fg.errors import ConfigError
 from coloc_fg.experiment import run_experiment
+from coloc_fg.experiment.report import format_tables
 
 from ..test_config import ROOT
 
@@ -35,6 +36,55 @@ def test_the_config_is_the_paper_protocol_with_markers():
 def test_bad_marker_settings_name_the_key(override, message):
     with pytest.raises(ConfigError, match=message):
         load_config(ROOT / "configs" / "aruco.yaml", [override])
+
+
+@pytest.mark.parametrize("override", ["reference=mocap", "aruco.setup=room_cameras"])
+def test_markers_are_mapped_only_from_a_headset_camera(override):
+    assert load_config(ROOT / "configs" / "aruco.yaml",
+                       ["calibration.map_markers=true"]).calibration.map_markers
+    with pytest.raises(ConfigError, match="calibration.map_markers: markers are mapped from "
+                       "a headset camera's images"):
+        load_config(ROOT / "configs" / "aruco.yaml", ["calibration.map_markers=true", override])
+
+
+def test_a_bad_mapping_setting_names_the_key():
+    with pytest.raises(ConfigError, match="calibration.mapping: MappingParams: every must be"):
+        load_config(ROOT / "configs" / "aruco.yaml", ["calibration.mapping.every=0"])
+
+
+def test_hand_placed_markers_are_mapped_before_the_run():
+    """Markers 3 cm / 3 degrees off their plan (2 mm off the wall), mapped from SMALL's 30 s
+    calibration recordings with a 5 mm wall prior: each within 5 mm (measured: 1.5 mm mean,
+    3.9 mm worst on patrol's one recording; 1.3 / 3.5 mm from multi_user's two), the run's
+    poses solved on the map, smoothed within 1.5 cm; the mapping's rows in calibration.csv
+    and its table."""
+    cfg = load_config(ROOT / "configs" / "aruco.yaml", [
+        *SMALL, "aruco.layout.placement_error_m=0.03", "aruco.layout.placement_error_deg=3",
+        "aruco.layout.wall_error_m=0.002", "calibration.mapping.wall_sigma_m=0.005",
+        "calibration.map_markers=true",
+        "strategies=[{name: threshold}, {name: smoothed}]"])
+    result = run_experiment(cfg)
+    cal = result.calibration_rows
+
+    def values(method, metric, scenario="patrol"):
+        return np.array([r.value for r in cal if (r.method, r.metric, r.scenario)
+                         == (method, metric, scenario)])
+
+    for scenario in ("patrol", "multi_user"):
+        assert values("mapped", "markers_mapped", scenario).tolist() == [52]
+        mapped = values("mapped", "marker_position_error", scenario)
+        assert len(mapped) == 52 and mapped.max() < 0.005 and mapped.mean() < 0.002
+        assert values("planned", "marker_position_error", scenario).mean() > 0.02
+        assert np.all(values("mapped", "marker_position_sigma", scenario) > 0)
+    assert {r.user for r in cal if r.metric == "marker_position_error"} \
+        == {f"marker{i}" for i in range(56) if i not in (3, 17, 31, 45)}
+    ate = [r.value for r in result.rows if r.strategy == "smoothed" and r.metric == "ate_rmse"]
+    assert len(ate) == 3 and max(ate) < 0.015
+    cal_paper = [r.value for r in cal if r.metric == "calib_translation_error"]
+    assert cal_paper and max(cal_paper) < 0.01
+    tables = format_tables(result.rows, cal, ["threshold", "smoothed"])
+    assert "marker mapping: error of the markers' positions" in tables
+    assert "patrol         52: planned" in tables
 
 
 def test_the_oracle_is_refused_with_markers():

@@ -6,10 +6,12 @@ import numpy as np
 import pytest
 
 from coloc_fg import geometry as geo
+from coloc_fg.aruco.stream import relocated
 from coloc_fg.errors import ConfigError
 from coloc_fg.sim import SimConfig, simulate
-from coloc_fg.sim.camera import ArucoModel
+from coloc_fg.sim.camera import ArucoModel, LayoutSpec
 from coloc_fg.sim.detection_model import DetectionModel
+from coloc_fg.sim.scenario import placed_layout
 
 
 def _user(duration=60.0, scenario="patrol", seed=0, **model):
@@ -62,7 +64,49 @@ def test_each_pose_keeps_the_corners_it_rests_on():
 
 
 def test_the_room_cameras_keep_no_corners():
-    assert _user(duration=5.0, setup="room_cameras").reference.corners is None
+    ref = _user(duration=5.0, setup="room_cameras").reference
+    assert ref.corners is None and ref.detections is None
+    with pytest.raises(ValueError, match="keeps no detections"):
+        relocated(ref, ArucoModel().layout.build(), ArucoModel().camera())
+
+
+def test_the_poses_solved_again_on_the_same_layout_are_the_same():
+    user = _user(duration=10.0)
+    ref = user.reference
+    assert len(ref.detections) == len(ref)
+    again = relocated(ref, ArucoModel().layout.build(), ArucoModel().camera())
+    for name in ("world_T_body", "markers", "ambiguous", "reprojection_px", "position_sigma_m",
+                 "capture_stamps", "arrival_stamps"):
+        np.testing.assert_array_equal(getattr(again, name), getattr(ref, name))
+    np.testing.assert_array_equal(again.corners.world_xyz, ref.corners.world_xyz)
+
+
+def test_hand_placed_markers_are_seen_where_they_are_and_solved_where_planned():
+    """The camera sees the markers as placed; the poses are solved on the layout as planned
+    (3 cm off: the poses go wrong), or on the true one (right again)."""
+    spec = LayoutSpec(placement_error_m=0.03, placement_error_deg=3.0, wall_error_m=0.002)
+    truth = placed_layout(ArucoModel(layout=spec), 0)
+    planned = spec.build()
+    anchor = np.asarray(planned.anchor)
+    np.testing.assert_array_equal(truth.world_T_marker[anchor],
+                                  planned.world_T_marker[anchor])
+    miss = geo.inverse(planned.world_T_marker) @ truth.world_T_marker
+    assert 0.02 < np.linalg.norm(miss[~anchor, :2, 3], axis=1).mean() < 0.06
+    assert 0.0005 < np.abs(miss[~anchor, 2, 3]).mean() < 0.004  # off the wall by mm
+    np.testing.assert_allclose(miss[:, 2, 2], 1.0)  # turned about the normal only
+    np.testing.assert_array_equal(placed_layout(ArucoModel(layout=spec), 0).world_T_marker,
+                                  truth.world_T_marker)  # the same room in every run of a seed
+    assert not np.array_equal(placed_layout(ArucoModel(layout=spec), 1).world_T_marker,
+                              truth.world_T_marker)
+    np.testing.assert_array_equal(placed_layout(ArucoModel(), 0).world_T_marker,
+                                  planned.world_T_marker)  # no error: as planned
+    user = _user(duration=20.0, layout=spec)
+    on_truth = relocated(user.reference, truth, ArucoModel().camera())
+    fixed = dataclasses.replace(user, reference=on_truth)
+    # on the plan: half the images give no pose (their markers disagree), the rest are off
+    # by centimetres (measured 51 % and 74 mm); on the truth: as with a measured layout
+    assert user.reference.measured.mean() < 0.7 and np.median(_errors_mm(user)) > 20.0
+    assert on_truth.measured.mean() > 0.8 and np.median(_errors_mm(fixed)) < 5.0
 
 
 def test_the_camera_looks_ahead_of_the_eye():
@@ -106,3 +150,8 @@ def test_rendered_mode_detects_with_opencv_and_agrees_with_the_fast_mode():
 def test_bad_models(change, message):
     with pytest.raises(ConfigError, match=message):
         dataclasses.replace(ArucoModel(), **change)
+
+
+def test_a_bad_placement_error_is_named():
+    with pytest.raises(ConfigError, match="placement_error_m"):
+        LayoutSpec(placement_error_m=-0.01)
