@@ -17,6 +17,9 @@ seconds (``12.345678.png``) or an integer of 16 or more digits, nanoseconds
 video. ``camera``, ``layout`` and ``stamps`` relative paths are relative to the folder (or
 the video's folder). ``layout`` is a layout file (:func:`~coloc_fg.aruco.markers.read_layout`)
 or ``room`` (the default room of :func:`~coloc_fg.aruco.markers.room_layout`).
+``map_markers: true`` maps the layout's markers but its anchors from the frames themselves
+before the poses are solved (:mod:`coloc_fg.aruco.mapping`; ``wall_sigma_m``: its wall
+prior); a map made once from a walk of its own is ``coloc-fg aruco map``'s layout file.
 """
 
 from __future__ import annotations
@@ -26,8 +29,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import FormatError
+from ..errors import ConfigError, FormatError
 from ..io._text import numbered_rows, parse_floats, read_text
+from . import mapping
 from .camera import read_camera
 from .detect import DetectionLog, detect_markers, make_detector, read_image
 from .markers import MarkerLayout, read_layout, room_layout
@@ -144,9 +148,12 @@ def images_of(path: str | Path):
 
 
 def read_aruco_frames(path: str | Path, camera: str, layout: str, stamps: str | None = None,
-                      latency_ms: float = 0.0, min_markers: int = 2) -> MarkerStream:
+                      latency_ms: float = 0.0, min_markers: int = 2, map_markers: bool = False,
+                      wall_sigma_m: float | None = None) -> MarkerStream:
     """The camera's poses in a recording's frames (module docstring), each arriving
-    ``latency_ms`` after its capture (both on the camera's clock)."""
+    ``latency_ms`` after its capture (both on the camera's clock); with ``map_markers``, on
+    the layout's markers but its anchors as mapped from these very frames
+    (:func:`~coloc_fg.aruco.mapping.map_markers`, ``wall_sigma_m`` its wall prior)."""
     p = Path(path)
     base = p if p.is_dir() else p.parent
     cam = read_camera(_relative(base, camera))
@@ -167,6 +174,13 @@ def read_aruco_frames(path: str | Path, camera: str, layout: str, stamps: str | 
     if not capture:
         raise FormatError(p, "no frames")
     stamps_s = np.array(capture)
-    return marker_stream("camera", stamps_s, stamps_s + latency_ms / 1000.0,
-                         DetectionLog.from_images(found), markers, cam,
-                         PoseLimits(min_markers=min_markers))
+    log = DetectionLog.from_images(found)
+    if map_markers:
+        try:
+            markers = mapping.map_markers([(log, cam)], markers,
+                                          mapping.MappingParams(wall_sigma_m=wall_sigma_m)
+                                          ).layout
+        except ConfigError as exc:
+            raise FormatError(p, str(exc)) from None
+    return marker_stream("camera", stamps_s, stamps_s + latency_ms / 1000.0, log, markers,
+                         cam, PoseLimits(min_markers=min_markers))

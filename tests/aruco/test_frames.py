@@ -9,13 +9,15 @@ from coloc_fg import geometry as geo
 from coloc_fg.aruco.camera import write_camera
 from coloc_fg.aruco.frames import read_aruco_frames
 from coloc_fg.aruco.markers import read_layout, room_layout, write_layout
+from coloc_fg.aruco.stream import relocated
 from coloc_fg.config import load_config
 from coloc_fg.errors import FormatError
 from coloc_fg.experiment import run_experiment
 from coloc_fg.io import write_trajectory
 from coloc_fg.sim import SimConfig, simulate
-from coloc_fg.sim.camera import ArucoModel
+from coloc_fg.sim.camera import ArucoModel, LayoutSpec
 from coloc_fg.sim.render import MarkerRenderer
+from coloc_fg.sim.scenario import placed_layout
 
 MODEL = ArucoModel(width=640, height=480, focal_px=400.0)
 
@@ -130,3 +132,41 @@ def test_a_recording_config_runs_every_strategy_on_frames(recording):
     cal = {r.metric: r.value for r in result.calibration_rows}
     assert cal["calib_residual"] < 0.01
     assert rows[("smoothed", "ate_rmse")] < 0.01
+
+
+def test_a_recording_maps_its_hand_placed_markers_from_its_own_frames(tmp_path):
+    """10 s of rendered frames of markers 3 cm / 3 degrees off the layout file: solved on the
+    file, no image gives a pose (its markers disagree); with map_markers (a 5 mm wall prior)
+    as many as on the true layout, their median error within 1.5 cm (measured: 10.9 mm, 6.2
+    mm on the true layout: 10 s of frames make a rougher map than a 60 s walk)."""
+    import cv2
+
+    model = ArucoModel(width=640, height=480, focal_px=400.0,
+                       layout=LayoutSpec(placement_error_m=0.03, placement_error_deg=3.0))
+    truth = placed_layout(model, 0)
+    user = simulate("calibration", SimConfig(duration_s=10.0, reference="aruco", aruco=model),
+                    seed=0).users[0]
+    write_layout(tmp_path / "layout.yaml", model.layout.build())
+    write_camera(tmp_path / "cam.yaml", model.camera())
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    renderer = MarkerRenderer(model.camera(), truth)
+    rng = np.random.default_rng(0)
+    stamps = user.reference.capture_stamps
+    world_T_camera = user.truth.world_T_eye.interpolate(stamps).poses \
+        @ geo.inverse(user.truth.body_T_eye)
+    for t, pose in zip(stamps, world_T_camera, strict=True):
+        cv2.imwrite(str(frames / f"{t:.6f}.png"), renderer.render(geo.inverse(pose), None, rng))
+
+    def median_error_m(stream):
+        m = stream.measured
+        return np.median(np.linalg.norm(stream.world_T_body[m][:, :3, 3]
+                                        - world_T_camera[m][:, :3, 3], axis=1)), m.mean()
+
+    planned = read_aruco_frames(frames, "../cam.yaml", "../layout.yaml")
+    mapped = read_aruco_frames(frames, "../cam.yaml", "../layout.yaml", map_markers=True,
+                               wall_sigma_m=0.005)
+    assert not planned.measured.any()
+    error, posed = median_error_m(mapped)
+    _, posed_on_truth = median_error_m(relocated(mapped, truth, model.camera()))
+    assert error < 0.015 and posed > 0.7 and posed >= posed_on_truth - 0.05
