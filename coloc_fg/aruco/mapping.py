@@ -187,8 +187,8 @@ def _check_depth(planned: MarkerLayout, mapped_layout: MarkerLayout, mapped: np.
                  p: MappingParams) -> None:
     """Warn where the mapped markers all moved along their normals by about the same: the
     mark of squares detected smaller (or larger) than printed, which the images' depth
-    cannot tell from markers farther away (OpenCV's corners sit a fraction of a pixel inside
-    the square; a wall prior holds them)."""
+    cannot tell from markers farther away (in rendered frames OpenCV's corners sit a fraction
+    of a pixel inside the square, ``tests/sim/test_render.py``; a wall prior holds them)."""
     if mapped.sum() < 3:
         return
     normal = planned.world_T_marker[mapped, :3, 2]
