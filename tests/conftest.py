@@ -6,11 +6,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 from coloc_fg import geometry as geo
 from coloc_fg.trajectory import Trajectory
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+
+# the property tests draw the same examples on every run, here and in CI, as every random
+# generator of the tests is seeded (a new finding then comes from a new test, not from luck)
+settings.register_profile("seeded", derandomize=True)
+settings.load_profile("seeded")
 
 
 def data_file(*parts: str) -> Path:

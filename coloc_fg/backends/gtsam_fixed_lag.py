@@ -177,8 +177,9 @@ class GtsamFixedLag(LevelFilter):
         try:
             self.smoother.update(self.pending, self.pending_values, self.pending_stamps)
         except RuntimeError as exc:  # gtsam: an ill-posed system (its message spans lines)
-            raise ColocError(f"{self.name}: the smoother failed ({str(exc).split('.')[0]}); "
-                             "check the backend's params") from None
+            first = " ".join(str(exc).split(".")[0].split())
+            raise ColocError(f"{self.name}: the smoother failed ({first}); check the "
+                             "backend's params") from None
         self.pending = self.g.NonlinearFactorGraph()
         self.pending_values = self.g.Values()
         self.pending_stamps = {}

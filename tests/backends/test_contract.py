@@ -8,7 +8,7 @@ from coloc_fg import geometry as geo
 from coloc_fg.backends import Backend, DriftModel, make_backend, registry
 from coloc_fg.calibration import offset_error
 from coloc_fg.calibration.graph import calibrate_graph
-from coloc_fg.errors import RegistryError
+from coloc_fg.errors import ColocError, RegistryError
 from coloc_fg.sim import HeadsetModel, MocapModel, SimConfig, simulate
 
 BACKENDS = ["filterpy_kf", "gtsam_fixed_lag"]
@@ -184,3 +184,22 @@ def test_every_backend_recovers_body_T_eye_latency_and_drift(name, quiet):
     assert abs(offset - 0.137) < tol[2]
     assert len(pos) > 10 and np.sqrt(np.mean(pos**2)) < tol[3]
     assert np.sqrt(np.mean(yaw**2)) < 0.1
+
+
+def test_a_failing_smoother_is_one_line_naming_the_backend(monkeypatch):
+    """gtsam's message of an ill-posed system spans lines; the error says its first sentence
+    on one (found by tests/test_config_fuzz.py: a drift of 1e9 degrees per metre)."""
+    import gtsam
+
+    def fail(*_):
+        raise RuntimeError("\nIndeterminate linear system detected while working near "
+                           "variable\n0 (Symbol: 0).\n\nThrown when a linear system is "
+                           "ill-posed.")
+
+    monkeypatch.setattr(gtsam.IncrementalFixedLagSmoother, "update", fail)
+    user = _sim(duration=5.0)
+    with pytest.raises(ColocError) as info:
+        _replay(make_backend("gtsam_fixed_lag"), user)
+    assert str(info.value) == ("gtsam_fixed_lag: the smoother failed (Indeterminate linear "
+                               "system detected while working near variable 0 (Symbol: 0)); "
+                               "check the backend's params")
