@@ -65,6 +65,7 @@ def test_hand_placed_markers_are_mapped_before_the_run():
         "strategies=[{name: threshold}, {name: smoothed}]"])
     result = run_experiment(cfg)
     cal = result.calibration_rows
+    planned = cfg.aruco.layout.build()
 
     def values(method, metric, scenario="patrol"):
         return np.array([r.value for r in cal if (r.method, r.metric, r.scenario)
@@ -77,7 +78,8 @@ def test_hand_placed_markers_are_mapped_before_the_run():
         assert values("planned", "marker_position_error", scenario).mean() > 0.02
         assert np.all(values("mapped", "marker_position_sigma", scenario) > 0)
     assert {r.user for r in cal if r.metric == "marker_position_error"} \
-        == {f"marker{i}" for i in range(56) if i not in (3, 17, 31, 45)}
+        == {f"marker{i}" for i, anchor in zip(planned.ids, planned.anchor, strict=True)
+            if not anchor}
     ate = [r.value for r in result.rows if r.strategy == "smoothed" and r.metric == "ate_rmse"]
     assert len(ate) == 3 and max(ate) < 0.015
     cal_paper = [r.value for r in cal if r.metric == "calib_translation_error"]
