@@ -89,6 +89,18 @@ def reprojection(world_T_track: FloatArray, tilt: FloatArray, dt: float, capture
     return focal * (xy - seen), d_x, d_et @ _moved(et), d_dt
 
 
+def alignment_covariance(world_T_track: FloatArray, capture: Capture, corners: CornerView,
+                         sigma_px: float) -> FloatArray:
+    """Covariance (6, 6) in gtsam's tangent of ``world_T_track`` of the pose PnP makes of an
+    image's corners, each pixel coordinate of sigma ``sigma_px``: the inverse of the
+    information of the corners' misses (:func:`reprojection`'s Jacobian) at
+    ``world_T_track``, the tilt and the capture instant as calibrated."""
+    _, d_x, _, _ = reprojection(world_T_track, np.eye(4), 0.0, capture, corners.world_xyz,
+                                corners.normalised)
+    J = d_x.reshape(-1, 6)
+    return np.linalg.pinv(J.T @ J) * sigma_px**2
+
+
 def _moved(q: FloatArray) -> FloatArray:
     """d/dxi of ``Exp(-xi) @ q`` at 0, for points (K, 3): ``[skew(q), -I]`` (K, 3, 6)."""
     return np.concatenate([geo.skew(q), np.broadcast_to(-np.eye(3), (len(q), 3, 3))], axis=2)

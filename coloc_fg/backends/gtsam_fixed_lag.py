@@ -14,6 +14,8 @@ row beyond ``gate_sigma``) breaks the chain: the next keyframe starts a new segm
 between factor. Drift and measurement noise are re-estimated from the measurements as they
 come (``adaptive``, :mod:`.adaptive`).
 
+``pose_noise: pnp`` (:class:`~.level.LevelFilter`): a marker pose's prior has the pose's own
+covariance from its corners instead of the learned noise, roll and pitch held level.
 ``factors: corners``: a marker measurement enters as its corners instead of its pose, one
 reprojection residual per corner (:mod:`.corner_factors`, pixel sigma ``corner_sigma_px``,
 the same robust loss, per corner), and each keyframe gets a prior that holds only its roll
@@ -65,10 +67,6 @@ class GtsamFixedLag(LevelFilter):
         #: how a marker measurement enters: its ``pose`` (a prior), or its ``corners`` (a
         #: reprojection factor each; see the module docstring)
         factors: Literal["pose", "corners"] = "pose"
-        #: a corner's noise per pixel axis (``corners``): OpenCV's corners are off by 0.1-0.4
-        #: px (more when blurred), but the four of a marker mostly together, and the
-        #: headset's own pose adds its jitter; 1 px weighs them as they scatter
-        corner_sigma_px: float = 1.0
         #: ``corners``: estimate the tilt of ``eye_T_camera`` too, within this of the
         #: calibration's
         refine_tilt: bool = True
@@ -81,8 +79,7 @@ class GtsamFixedLag(LevelFilter):
             super().__post_init__()
             if self.factors not in ("pose", "corners"):
                 raise ValueError(f"factors must be 'pose' or 'corners', got {self.factors!r}")
-            for name, most in (("corner_sigma_px", 100.0), ("tilt_sigma_deg", 10.0),
-                               ("clock_sigma_ms", 1000.0)):
+            for name, most in (("tilt_sigma_deg", 10.0), ("clock_sigma_ms", 1000.0)):
                 if not 0 < getattr(self, name) <= most:
                     raise ValueError(f"{name} must be in (0, {most:g}], got "
                                      f"{getattr(self, name)}")
@@ -120,16 +117,31 @@ class GtsamFixedLag(LevelFilter):
         self.dt_key = gtsam.symbol("d", 0)  #: the capture instants' (``refine_clock``)
         self.dt: float | None = None  #: its estimate [s], once in the graph
 
-    def wants_corners(self) -> bool:
+    @property
+    def corner_factors(self) -> bool:
+        """Do marker measurements enter as their corners (``factors: corners``)?"""
         return self.params.factors == "corners"
+
+    def wants_corners(self) -> bool:
+        return self.corner_factors or super().wants_corners()
 
     def _measurement_noise(self, m: Measurement):
         """A measurement's noise: its yaw turns it about its eye
-        (:func:`~coloc_fg.drift.about_the_eye_tangent`)."""
+        (:func:`~coloc_fg.drift.about_the_eye_tangent`); or its PnP's (``pose_noise: pnp``),
+        roll and pitch held level."""
+        level = np.radians(self.params.level_sigma_deg)
+        pnp = self.pnp_covariance(m)
+        if pnp is not None:  # (x, y, z, yaw) in the world to (yaw, x, y, z) in the tangent
+            T = np.zeros((4, 4))
+            T[1:, :3] = geo.rot_z(m.yaw).T
+            T[0, 3] = 1.0
+            cov = np.zeros((6, 6))
+            cov[0, 0] = cov[1, 1] = level**2
+            cov[2:, 2:] = T @ pnp @ T.T
+            return robust_noise(self.params.robust, cov)
         n = self.noise
         var = np.array([n.meas_pos_m**2] * 3 + [np.radians(n.meas_yaw_deg) ** 2])
-        return robust_noise(self.params.robust, about_the_eye_tangent(
-            var, m.cam_xyz, np.radians(self.params.level_sigma_deg)))
+        return robust_noise(self.params.robust, about_the_eye_tangent(var, m.cam_xyz, level))
 
     def _drifted(self, m: Measurement) -> bool:
         """Has the drift since the keyframe (by ``noise``) outgrown a measurement's sigma
@@ -151,7 +163,7 @@ class GtsamFixedLag(LevelFilter):
         guess = (m.xyz, m.yaw) if start or self.current is None else self.current
         self.pending_values.insert(self.key, self._pose3(*guess))
         self.pending_stamps[self.key] = m.t
-        if self.wants_corners():  # held level: corners constrain all six degrees
+        if self.corner_factors:  # held level: corners constrain all six degrees
             level = np.radians(self.params.level_sigma_deg)
             self.pending.add(g.PriorFactorPose3(self.key, self._pose3(*guess),
                                                 g.noiseModel.Diagonal.Sigmas(
@@ -222,7 +234,7 @@ class GtsamFixedLag(LevelFilter):
             self.new_segment = False
             self.suspects = 0
         g = self.g
-        if m.corners is not None and self.wants_corners():
+        if m.corners is not None and self.corner_factors:
             capture = Capture(geo.inverse(m.track_T_eye), m.eye_velocity,
                               self.measurements.body_T_eye, m.corners.focal_px)
             self.pending.add(corner_factor(self.key, m.corners, capture,

@@ -13,7 +13,9 @@ x, y, z and yaw. :class:`LevelFilter` is a :class:`~coloc_fg.backends.base.Backe
 such measurements to :meth:`LevelFilter.update` (what a subclass implements: fuse them with
 the drift model, reject outliers, detect relocalisations), with the noise it weighs them by
 (``noise``: drift model and measurement sigmas) estimated online from the measurements by
-default (``adaptive``, :mod:`.adaptive`), and optionally with self-calibration
+default (``adaptive``, :mod:`.adaptive`), or, for a marker measurement with ``pose_noise:
+pnp``, its own covariance from its corners (:meth:`LevelFilter.pnp_covariance`), and
+optionally with self-calibration
 (:class:`~coloc_fg.backends.self_calibration.SelfCalibration`).
 """
 
@@ -22,6 +24,7 @@ from __future__ import annotations
 from abc import abstractmethod
 from collections import deque
 from dataclasses import dataclass, field
+from typing import Literal
 
 import numpy as np
 
@@ -32,6 +35,7 @@ from ..drift import DriftModel, about_the_eye
 from ..geometry import FloatArray
 from .adaptive import NoiseEstimate, NoiseEstimator
 from .base import Backend, BackendStatus
+from .corner_factors import Capture, alignment_covariance
 from .self_calibration import SelfCalibration
 
 
@@ -194,8 +198,26 @@ class LevelFilter(Backend):
         adaptive: bool = True
         adapt_window_s: float = 120.0  #: ... from at most this much recent history [s]
         adapt_every_s: float = 5.0  #: ... this often [s]
+        #: what a marker measurement's pose is weighed by: ``noise`` (``learned``, the sigmas
+        #: above, adapted online, alike for every pose), or the pose's own covariance from
+        #: its corners (``pnp``: the PnP Jacobian at ``corner_sigma_px``, so a pose from a
+        #: few far markers weighs less than one from many near ones; its roll and pitch,
+        #: which the level measurement discards, marginalised out); measurements without
+        #: corners (mocap) are weighed by ``noise`` either way
+        pose_noise: Literal["learned", "pnp"] = "learned"
+        #: a corner's noise per pixel axis [px] (``pnp``, and the corner factors): OpenCV's
+        #: corners are off by 0.1-0.4 px (more when blurred), but the four of a marker
+        #: mostly together, and the headset's own pose adds its jitter; 1 px weighs them as
+        #: they scatter
+        corner_sigma_px: float = 1.0
 
         def __post_init__(self) -> None:
+            if self.pose_noise not in ("learned", "pnp"):
+                raise ValueError(f"pose_noise must be 'learned' or 'pnp', got "
+                                 f"{self.pose_noise!r}")
+            if not 0 < self.corner_sigma_px <= 100.0:
+                raise ValueError(f"corner_sigma_px must be in (0, 100], got "
+                                 f"{self.corner_sigma_px}")
             for name in ("meas_pos_m", "meas_yaw_deg", "gate_sigma", "calibrate_window_s",
                          "calibrate_every_s", "adapt_window_s", "adapt_every_s"):
                 if not getattr(self, name) > 0:
@@ -265,10 +287,45 @@ class LevelFilter(Backend):
     def update(self, m: Measurement) -> None:
         """Fuse one measurement (reject it, or start a new segment at a relocalisation)."""
 
+    def wants_corners(self) -> bool:
+        """``pose_noise: pnp`` weighs a marker pose by its corners."""
+        return self.params.pose_noise == "pnp"
+
+    def pnp_covariance(self, m: Measurement) -> FloatArray | None:
+        """With ``pose_noise: pnp``, covariance (4, 4) of a marker measurement's (x, y, z,
+        yaw) from its PnP's (:func:`~coloc_fg.backends.corner_factors.alignment_covariance`);
+        None otherwise (or for a measurement without corners).
+
+        The level measurement keeps the eye's position and heading: a PnP's error
+        ``world_T_track @ exp(omega, rho)`` moves the eye (at ``cam_xyz`` in the track frame)
+        by ``R (omega x cam_xyz + rho)`` and its heading by ``l . omega`` (``l``: the
+        heading's gradient; the z axis for a level eye); the heading's part of the move is
+        then taken back out with the lever, as the measurement takes it
+        (:meth:`LevelMeasurements.measure`)."""
+        if self.params.pose_noise != "pnp" or m.corners is None or m.track_T_eye is None:
+            return None
+        world_T_track = geo.pose_from_xyz_yaw(m.xyz, m.yaw)
+        capture = Capture(geo.inverse(m.track_T_eye), np.zeros(6), self.measurements.body_T_eye,
+                          m.corners.focal_px)
+        cov = alignment_covariance(world_T_track, capture, m.corners,
+                                   self.params.corner_sigma_px)
+        R = world_T_track[:3, :3]
+        x_axis = (world_T_track @ m.track_T_eye)[:3, 0]  # the eye's, in the world
+        grad = np.array([-x_axis[1], x_axis[0], 0.0]) / max(x_axis[0]**2 + x_axis[1]**2, 1e-12)
+        heading = R.T @ (geo.skew(x_axis) @ grad)  # d heading / d omega
+        L = np.zeros((4, 6))
+        L[:3, :3] = -R @ geo.skew(m.cam_xyz) @ (np.eye(3) - np.outer([0.0, 0.0, 1.0], heading))
+        L[:3, 3:] = R
+        L[3, :3] = heading
+        return L @ cov @ L.T
+
     def measurement_covariance(self, m: Measurement) -> FloatArray:
         """Covariance (4, 4) of a measurement's (x, y, z, yaw): ``noise``'s sigmas, the
         position's at the eye, its yaw's turning the alignment about the eye
-        (:func:`~coloc_fg.drift.about_the_eye`)."""
+        (:func:`~coloc_fg.drift.about_the_eye`); or its PnP's (:meth:`pnp_covariance`)."""
+        pnp = self.pnp_covariance(m)
+        if pnp is not None:
+            return pnp
         n = self.noise
         return about_the_eye(np.array([n.meas_pos_m**2] * 3 + [np.radians(n.meas_yaw_deg) ** 2]),
                              m.yaw, m.cam_xyz)

@@ -34,7 +34,10 @@ def refined_clocks(users: list[User], clocks: list[ClockModel], params: BatchPar
     by at most two steps and the drift by at most three; while a round moves an offset or a
     drift by more than half a step (the start, from cross-correlation and no drift, can be a
     millisecond or two off, and a parabola is a poor guide that far out), another is probed
-    about the new centre, up to ``offset_rounds``.
+    about the new centre, up to ``offset_rounds``. Where the three offsets' parabola has no
+    minimum (the start is further off than the error's parabolic bowl: a
+    cross-correlation of noisy marker poses can be 5-25 ms off), the search first scans
+    further offsets (:func:`_scan`), and the rounds start again from the lowest.
 
     The (2, 2) covariance of (offset [s], drift [ppm]) is the inverse curvature of the error
     the estimate minimised (gtsam's error is half the whitened squares: a Gaussian's negative
@@ -45,8 +48,15 @@ def refined_clocks(users: list[User], clocks: list[ClockModel], params: BatchPar
     clocks = list(clocks)
     covs: list[np.ndarray] = [np.zeros((2, 2))] * len(users)
     done = [False] * len(users)  # a user's clock once a round moved it little
-    for _ in range(params.offset_rounds):
-        found, found_covs, moved = _round(users, clocks, params, drift, shared)
+    rounds = scans = 0
+    while rounds < params.offset_rounds:
+        found, found_covs, moved, no_bowl = _round(users, clocks, params, drift, shared)
+        if no_bowl is not None and scans < _MAX_SCANS:
+            clocks = _scan(users, clocks, params, drift, no_bowl)
+            done = [False] * len(users)
+            scans += 1
+            continue
+        rounds += 1
         for u in range(len(users)):
             if not done[u]:  # (a user already done keeps its clock: as if solved alone)
                 clocks[u], covs[u] = found[u], found_covs[u]
@@ -56,11 +66,37 @@ def refined_clocks(users: list[User], clocks: list[ClockModel], params: BatchPar
     return clocks, covs
 
 
+def _scan(users: list[User], clocks: list[ClockModel], params: BatchParams,
+          drift: DriftModel, errors: np.ndarray) -> list[ClockModel]:
+    """The clocks moved to the lowest error of offsets at doubling distances on both sides,
+    ``2h, 4h, ...`` up to ``offset_reach_s``, and of ``-h, 0, +h`` (``errors``: the errors
+    there). Both sides, every distance: far from its minimum the error can be bumpy (on the
+    simulated marker recordings a walk downhill from the start stopped in a dent). The users
+    share their clock (or are one): they move together, by their summed error."""
+    h = params.offset_step_s
+    offsets, found = [-h, 0.0, h], list(errors)
+    step = 2.0 * h
+    while step <= params.offset_reach_s:
+        for d in (-step, step):
+            probe = solve_users(users, [c.moved(d, 0.0) for c in clocks], params, drift,
+                                stride=4, iterations=4, keyframe_s=params.offset_keyframe_s)
+            offsets.append(d)
+            found.append(float(np.sum(probe.per_user_error)))
+        step *= 2.0
+    best = offsets[int(np.argmin(found))]
+    return [c.moved(best, 0.0) for c in clocks]
+
+
+#: scans (:func:`_scan`) one search may make, beside its rounds
+_MAX_SCANS = 2
+
+
 def _round(users: list[User], clocks: list[ClockModel], params: BatchParams,
            drift: DriftModel, shared: bool
-           ) -> tuple[list[ClockModel], list[np.ndarray], list[float]]:
+           ) -> tuple[list[ClockModel], list[np.ndarray], list[float], np.ndarray | None]:
     """One round of :func:`refined_clocks`: the clocks, covariances, and each user's larger
-    move of its offset and its drift, in steps."""
+    move of its offset and its drift, in steps; and where the three offsets' errors (summed
+    over the users) make no bowl (a parabola without a minimum), those errors (else None)."""
     h = params.offset_step_s
     h_ppm = _drift_step(users, params)
     steps = [(i, 0.0, 4, params.offset_keyframe_s) for i in (-1.0, 0.0, 1.0)]
@@ -84,7 +120,9 @@ def _round(users: list[User], clocks: list[ClockModel], params: BatchParams,
         out.append(clock.moved(d_offset, d_ppm))
         covs.append(np.diag([var_offset, var_ppm]))
         moved.append(max(abs(d_offset) / h, abs(d_ppm) / (h_ppm or 1.0)))
-    return out, covs, moved
+    summed = np.array([float(np.sum(pr.per_user_error)) for pr in probes[:3]])
+    no_bowl = summed if np.polyfit([-1.0, 0.0, 1.0], summed, 2)[0] <= 0 else None
+    return out, covs, moved, no_bowl
 
 
 def _errors(probes: list[Solution], shared: bool, total: bool) -> np.ndarray:

@@ -39,6 +39,9 @@ class BatchParams:
     tolerance: float = 1e-5  #: stop when the error falls by less than this fraction
     offset_step_s: float = 0.001  #: spacing of the offsets tried around the best [s]
     offset_rounds: int = 3  #: rounds of that search at most (one more while it moves far)
+    #: where three offsets' parabola has no minimum (a start far from it), the search
+    #: scans offsets at doubling distances up to this far [s] (:mod:`.clock_search`)
+    offset_reach_s: float = 0.1
     #: the clock's drift (ppm) is estimated too on recordings at least this long [s]: over a
     #: shorter one a quartz's 20 ppm moves the offset by less than the search resolves
     drift_min_span_s: float = 90.0

@@ -194,6 +194,24 @@ def test_noisy_corners_are_as_close_as_poses(seed):
     assert np.percentile(corners, 95) < 1.1 * np.percentile(poses, 95)
 
 
+@pytest.mark.parametrize("backend", ["gtsam_fixed_lag", "filterpy_kf"])
+@pytest.mark.parametrize("seed", range(2))
+def test_poses_weighed_by_their_pnp_covariance_win_where_only_the_pixels_are_noisy(backend,
+                                                                                   seed):
+    """A still headset without jitter, the true calibration, the detector's noise only: each
+    pose weighed by its own covariance (``pose_noise: pnp``) is at least 1.5x closer than
+    every pose weighed alike (the learned noise), mean and 95th percentile (measured:
+    2.4-4.4x). On the paper's protocol, where the other errors dominate, it is not
+    (``configs/sweeps/pose_noise.yaml``)."""
+    cfg = SimConfig(duration_s=60.0, headset=HeadsetModel(**STILL), reference="aruco",
+                    aruco=ArucoModel(latency_jitter_ms=0.0, exposure_ms=0.0))
+    user = simulate("multi_user", cfg, seed=seed).users[0]
+    learned, pnp = (_replay(make_backend(backend, params, None), user, user.truth.body_T_eye,
+                            0.0) for params in ({}, {"pose_noise": "pnp"}))
+    assert 1.5 * pnp.mean() < learned.mean()
+    assert 1.5 * np.percentile(pnp, 95) < np.percentile(learned, 95)
+
+
 def test_a_gap_longer_than_the_lag_keeps_the_session_states():
     """No image for 5 s (the lag is 2 s): the tilt and the clock stay in the smoother and
     the alignment picks up after the gap."""
@@ -221,6 +239,7 @@ def test_mocap_measurements_still_enter_as_poses():
 @pytest.mark.parametrize("params, message", [
     ({"factors": "edges"}, "factors: expected one of 'pose', 'corners'"),
     ({"corner_sigma_px": 0.0}, "corner_sigma_px"),
+    ({"pose_noise": "corners"}, "pose_noise: expected one of 'learned', 'pnp'"),
     ({"tilt_sigma_deg": 20.0}, "tilt_sigma_deg"),
     ({"clock_sigma_ms": -1.0}, "clock_sigma_ms"),
     ({"factors": "corners", "self_calibrate": True}, "do not go together"),

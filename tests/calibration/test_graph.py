@@ -113,3 +113,27 @@ def test_sample_factor_jacobians_match_numerical_derivatives(residual):
     np.testing.assert_allclose(jac[1], num_x, atol=tol)
     # a wrong Jacobian would be far off: the adjoint is not the identity here
     assert np.abs(jac[0] + np.eye(6)).max() > 0.1
+
+
+@pytest.mark.parametrize("start_ms", [-25.0, 20.0])
+def test_a_clock_search_started_far_off_finds_the_clock(monkeypatch, start_ms):
+    """A headset camera's 60 s calibration recording, the search started 20-25 ms off (as a
+    cross-correlation of noisy marker poses can be), where the three offsets' parabola is no
+    bowl: the scan of further offsets finds the clock within 1 ms and ``eye_T_camera``
+    within 2 mm / 0.2 degrees; without it (``offset_reach_s`` below the first step) the
+    clock stays more than 5 ms off."""
+    from coloc_fg.calibration import graph
+    from coloc_fg.calibration.graph_model import BatchParams
+    from coloc_fg.sim.camera import ArucoModel
+
+    cfg = SimConfig(duration_s=60.0, reference="aruco", aruco=ArucoModel(clock_offset_s=0.3))
+    user = simulate("calibration", cfg, seed=3).users[0]
+    monkeypatch.setattr(graph, "estimate_clock_offset",
+                        lambda *a, **k: 0.3 + start_ms / 1000.0)
+    recording = (user.headset.track_T_eye, user.reference.trajectory())
+    res = calibrate_graph(*recording)
+    t_err, r_err = offset_error(res.body_T_eye, user.truth.body_T_eye)
+    assert res.clock_offset_s == pytest.approx(0.3, abs=0.001)
+    assert t_err < 0.002 and r_err < 0.2
+    stuck = calibrate_graph(*recording, params=BatchParams(offset_reach_s=0.001))
+    assert abs(stuck.clock_offset_s - 0.3) > 0.005
