@@ -201,9 +201,10 @@ class LevelFilter(Backend):
         #: what a marker measurement's pose is weighed by: ``noise`` (``learned``, the sigmas
         #: above, adapted online, alike for every pose), or the pose's own covariance from
         #: its corners (``pnp``: the PnP Jacobian at ``corner_sigma_px``, so a pose from a
-        #: few far markers weighs less than one from many near ones; its roll and pitch,
-        #: which the level measurement discards, marginalised out); measurements without
-        #: corners (mocap) are weighed by ``noise`` either way
+        #: few far markers weighs less than one from many near ones; the uncertainty of its
+        #: roll and pitch, which the level measurement discards, carried into the eye's
+        #: position by its lever); measurements without corners (mocap) are weighed by
+        #: ``noise`` either way
         pose_noise: Literal["learned", "pnp"] = "learned"
         #: a corner's noise per pixel axis [px] (``pnp``, and the corner factors): OpenCV's
         #: corners are off by 0.1-0.4 px (more when blurred), but the four of a marker

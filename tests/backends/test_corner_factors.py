@@ -201,8 +201,8 @@ def test_poses_weighed_by_their_pnp_covariance_win_where_only_the_pixels_are_noi
     """A still headset without jitter, the true calibration, the detector's noise only: each
     pose weighed by its own covariance (``pose_noise: pnp``) is at least 1.5x closer than
     every pose weighed alike (the learned noise), mean and 95th percentile (measured:
-    2.4-4.4x). On the paper's protocol, where the other errors dominate, it is not
-    (``configs/sweeps/pose_noise.yaml``)."""
+    2.4-4.4x). On the paper's protocol it is not better (``configs/sweeps/pose_noise.yaml``,
+    the README)."""
     cfg = SimConfig(duration_s=60.0, headset=HeadsetModel(**STILL), reference="aruco",
                     aruco=ArucoModel(latency_jitter_ms=0.0, exposure_ms=0.0))
     user = simulate("multi_user", cfg, seed=seed).users[0]
