@@ -131,13 +131,10 @@ class GtsamFixedLag(LevelFilter):
         roll and pitch held level."""
         level = np.radians(self.params.level_sigma_deg)
         pnp = self.pnp_covariance(m)
-        if pnp is not None:  # (x, y, z, yaw) in the world to (yaw, x, y, z) in the tangent
-            T = np.zeros((4, 4))
-            T[1:, :3] = geo.rot_z(m.yaw).T
-            T[0, 3] = 1.0
+        if pnp is not None:
             cov = np.zeros((6, 6))
             cov[0, 0] = cov[1, 1] = level**2
-            cov[2:, 2:] = T @ pnp @ T.T
+            cov[2:, 2:] = pnp
             return robust_noise(self.params.robust, cov)
         n = self.noise
         var = np.array([n.meas_pos_m**2] * 3 + [np.radians(n.meas_yaw_deg) ** 2])

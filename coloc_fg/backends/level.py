@@ -293,15 +293,17 @@ class LevelFilter(Backend):
         return self.params.pose_noise == "pnp"
 
     def pnp_covariance(self, m: Measurement) -> FloatArray | None:
-        """With ``pose_noise: pnp``, covariance (4, 4) of a marker measurement's (x, y, z,
-        yaw) from its PnP's (:func:`~coloc_fg.backends.corner_factors.alignment_covariance`);
-        None otherwise (or for a measurement without corners).
+        """With ``pose_noise: pnp``, covariance (4, 4) of a marker measurement's level
+        alignment in the alignment's own tangent, ordered (yaw, x, y, z) as gtsam's Pose3
+        tangent's last four, from its PnP's
+        (:func:`~coloc_fg.backends.corner_factors.alignment_covariance`); None otherwise (or
+        for a measurement without corners).
 
         The level measurement keeps the eye's position and heading: a PnP's error
         ``world_T_track @ exp(omega, rho)`` moves the eye (at ``cam_xyz`` in the track frame)
-        by ``R (omega x cam_xyz + rho)`` and its heading by ``l . omega`` (``l``: the
-        heading's gradient; the z axis for a level eye); the heading's part of the move is
-        then taken back out with the lever, as the measurement takes it
+        by ``omega x cam_xyz + rho`` (in the alignment's frame) and its heading by ``l .
+        omega`` (``l``: the heading's gradient; the z axis for a level eye); the heading's
+        part of the move is then taken back out with the lever, as the measurement takes it
         (:meth:`LevelMeasurements.measure`)."""
         if self.params.pose_noise != "pnp" or m.corners is None or m.track_T_eye is None:
             return None
@@ -310,23 +312,26 @@ class LevelFilter(Backend):
                           m.corners.focal_px)
         cov = alignment_covariance(world_T_track, capture, m.corners,
                                    self.params.corner_sigma_px)
-        R = world_T_track[:3, :3]
         x_axis = (world_T_track @ m.track_T_eye)[:3, 0]  # the eye's, in the world
         grad = np.array([-x_axis[1], x_axis[0], 0.0]) / max(x_axis[0]**2 + x_axis[1]**2, 1e-12)
-        heading = R.T @ (geo.skew(x_axis) @ grad)  # d heading / d omega
+        heading = world_T_track[:3, :3].T @ (geo.skew(x_axis) @ grad)  # d heading / d omega
         L = np.zeros((4, 6))
-        L[:3, :3] = -R @ geo.skew(m.cam_xyz) @ (np.eye(3) - np.outer([0.0, 0.0, 1.0], heading))
-        L[:3, 3:] = R
-        L[3, :3] = heading
+        L[0, :3] = heading
+        L[1:, :3] = -geo.skew(m.cam_xyz) @ (np.eye(3) - np.outer([0.0, 0.0, 1.0], heading))
+        L[1:, 3:] = np.eye(3)
         return L @ cov @ L.T
 
     def measurement_covariance(self, m: Measurement) -> FloatArray:
         """Covariance (4, 4) of a measurement's (x, y, z, yaw): ``noise``'s sigmas, the
         position's at the eye, its yaw's turning the alignment about the eye
-        (:func:`~coloc_fg.drift.about_the_eye`); or its PnP's (:meth:`pnp_covariance`)."""
+        (:func:`~coloc_fg.drift.about_the_eye`); or its PnP's (:meth:`pnp_covariance`, its
+        translation turned into the world)."""
         pnp = self.pnp_covariance(m)
         if pnp is not None:
-            return pnp
+            T = np.zeros((4, 4))
+            T[:3, 1:] = geo.rot_z(m.yaw)
+            T[3, 0] = 1.0
+            return T @ pnp @ T.T
         n = self.noise
         return about_the_eye(np.array([n.meas_pos_m**2] * 3 + [np.radians(n.meas_yaw_deg) ** 2]),
                              m.yaw, m.cam_xyz)

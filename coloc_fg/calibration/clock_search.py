@@ -9,6 +9,9 @@ from ..clock import ClockModel
 from ..drift import DriftModel
 from .graph_model import BatchParams, Solution, User, solve_users
 
+#: scans of further offsets (:func:`_scan`) one search may make, beside its rounds
+_MAX_SCANS = 2
+
 
 def _drift_step(users: list[User], params: BatchParams) -> float | None:
     """The drift [ppm] that moves the offset at the recordings' ends by two offset steps, or
@@ -81,14 +84,10 @@ def _scan(users: list[User], clocks: list[ClockModel], params: BatchParams,
             probe = solve_users(users, [c.moved(d, 0.0) for c in clocks], params, drift,
                                 stride=4, iterations=4, keyframe_s=params.offset_keyframe_s)
             offsets.append(d)
-            found.append(float(np.sum(probe.per_user_error)))
+            found.append(float(_errors([probe], shared=True, total=False)[0, 0]))
         step *= 2.0
     best = offsets[int(np.argmin(found))]
     return [c.moved(best, 0.0) for c in clocks]
-
-
-#: scans (:func:`_scan`) one search may make, beside its rounds
-_MAX_SCANS = 2
 
 
 def _round(users: list[User], clocks: list[ClockModel], params: BatchParams,
@@ -120,8 +119,8 @@ def _round(users: list[User], clocks: list[ClockModel], params: BatchParams,
         out.append(clock.moved(d_offset, d_ppm))
         covs.append(np.diag([var_offset, var_ppm]))
         moved.append(max(abs(d_offset) / h, abs(d_ppm) / (h_ppm or 1.0)))
-    summed = np.array([float(np.sum(pr.per_user_error)) for pr in probes[:3]])
-    no_bowl = summed if np.polyfit([-1.0, 0.0, 1.0], summed, 2)[0] <= 0 else None
+    summed = _errors(probes[:3], shared=True, total=False)[:, 0]
+    no_bowl = summed if np.isinf(_parabola(np.array([-h, 0.0, h]), summed, 2 * h)[1]) else None
     return out, covs, moved, no_bowl
 
 
