@@ -26,6 +26,12 @@ strategies:
   - name: smoothed
     label: smoothed_kf
     params: {backend: filterpy_kf}
+  - name: smoothed                    # the cubes' corners in the graph instead of their poses,
+    label: smoothed_corners           # each room camera's calibrated pose refined too
+    params: {backend: gtsam_fixed_lag, backend_params: {factors: corners}}
+  - name: smoothed                    # the corners on the cameras as calibrated
+    label: smoothed_corners_held
+    params: {backend: gtsam_fixed_lag, backend_params: {factors: corners, refine_cameras: false}}
 
 walk:
   speed_mps: 0.6

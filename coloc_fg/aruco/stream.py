@@ -43,8 +43,8 @@ class MarkerStream(ReferenceStream):
     reprojection_px: FloatArray  #: (N,) RMS corner reprojection error of the pose
     #: (N,) the largest sigma of the pose's position from the PnP Jacobian [m] (inf: none)
     position_sigma_m: FloatArray
-    #: the corners each pose rests on (the headset camera's; None: not kept, as for the
-    #: room cameras, whose poses are fused from several cameras')
+    #: the corners each pose rests on (the room cameras' with the camera that saw each
+    #: corner; None: not kept)
     corners: Corners | None = None
     #: what the detector found in each image (the headset camera's; None: not kept), from
     #: which :func:`relocated` solves the poses again on another layout

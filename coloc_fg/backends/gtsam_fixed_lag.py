@@ -27,8 +27,15 @@ frame, one state for the whole session kept in the smoother's window, free in ro
 pitch within ``tilt_sigma_deg`` and held in yaw and position (which the drifting alignment
 would take up). So, for the same reason, is a correction of the calibrated clock offset
 (``refine_clock``, within ``clock_sigma_ms``): a capture instant a few milliseconds off
-tilts the camera by the head's turn in that time. The pose still gates and detects
-relocalisations, and measurements without corners (mocap) still enter as poses.
+tilts the camera by the head's turn in that time. Corners that fixed cameras in the room
+saw (``room_cameras``, the cube on the headset) go through each camera's calibrated room
+pose, whose error (a millimetre and 0.05 degrees shift a cube 4 m away by 4 mm, a different
+way in each camera) no alignment can absorb: each camera's correction of its pose is a
+session state too (``refine_cameras``, within ``camera_sigma_m`` and ``camera_sigma_deg``
+per axis), seen across as the cameras see the same cube. The pose still gates and detects
+relocalisations (fixed cameras' corners: the level alignment they put on the cameras as
+refined, :func:`~.corner_factors.level_alignment`, since the fused pose rests on them as
+calibrated), and measurements without corners (mocap) still enter as poses.
 """
 
 from __future__ import annotations
@@ -43,7 +50,7 @@ from .. import geometry as geo
 from ..drift import about_the_eye_tangent
 from ..errors import ColocError
 from ..factors import RobustLoss, robust_noise
-from .corner_factors import Capture, Unknown, corner_factor
+from .corner_factors import Capture, Unknown, corner_factor, level_alignment
 from .level import LevelFilter, Measurement
 
 #: the sigma of a keyframe's x, y, z [m] and yaw [rad] in the prior that holds it level (none)
@@ -74,12 +81,18 @@ class GtsamFixedLag(LevelFilter):
         #: ``corners``: correct the calibrated clock offset too, within this of it [ms]
         refine_clock: bool = True
         clock_sigma_ms: float = 20.0
+        #: ``corners`` of fixed cameras (``room_cameras``): correct each camera's calibrated
+        #: room pose too, within these of it (sigma per axis)
+        refine_cameras: bool = True
+        camera_sigma_m: float = 0.002
+        camera_sigma_deg: float = 0.1
 
         def __post_init__(self) -> None:
             super().__post_init__()
             if self.factors not in ("pose", "corners"):
                 raise ValueError(f"factors must be 'pose' or 'corners', got {self.factors!r}")
-            for name, most in (("tilt_sigma_deg", 10.0), ("clock_sigma_ms", 1000.0)):
+            for name, most in (("tilt_sigma_deg", 10.0), ("clock_sigma_ms", 1000.0),
+                               ("camera_sigma_m", 1.0), ("camera_sigma_deg", 10.0)):
                 if not 0 < getattr(self, name) <= most:
                     raise ValueError(f"{name} must be in (0, {most:g}], got "
                                      f"{getattr(self, name)}")
@@ -116,6 +129,9 @@ class GtsamFixedLag(LevelFilter):
         self.tilt: np.ndarray | None = None  #: its estimate, once in the graph
         self.dt_key = gtsam.symbol("d", 0)  #: the capture instants' (``refine_clock``)
         self.dt: float | None = None  #: its estimate [s], once in the graph
+        #: each fixed camera's correction of its calibrated pose (``refine_cameras``; by its
+        #: index), once in the graph: ``camera_T_world = correction @ calibrated``
+        self.camera_corrections: dict[int, np.ndarray] = {}
 
     @property
     def corner_factors(self) -> bool:
@@ -183,9 +199,12 @@ class GtsamFixedLag(LevelFilter):
         for key, state in ((self.tilt_key, self.tilt), (self.dt_key, self.dt)):
             if state is not None:
                 self.pending_stamps[key] = newest
+        for c in self.camera_corrections:
+            self.pending_stamps[self._camera_key(c)] = newest
         try:
             self.smoother.update(self.pending, self.pending_values, self.pending_stamps)
-        except RuntimeError as exc:  # gtsam: an ill-posed system (its message spans lines)
+        except (RuntimeError, ValueError) as exc:  # gtsam: an ill-posed system, or its
+            # marginalisation's bookkeeping failing (its message spans lines)
             first = " ".join(str(exc).split(".")[0].split())
             raise ColocError(f"{self.name}: the smoother failed ({first}); check the "
                              "backend's params") from None
@@ -198,6 +217,9 @@ class GtsamFixedLag(LevelFilter):
             self.tilt = self.smoother.calculateEstimatePose3(self.tilt_key).matrix()
         if self.dt is not None:
             self.dt = float(self.smoother.calculateEstimateVector(self.dt_key)[0])
+        for c in self.camera_corrections:
+            self.camera_corrections[c] = self.smoother.calculateEstimatePose3(
+                self._camera_key(c)).matrix()
 
     def restart(self) -> None:
         self.new_segment = True
@@ -213,8 +235,9 @@ class GtsamFixedLag(LevelFilter):
             # the estimate's uncertainty (about a measurement's), the drift, the measurement
             sp = np.sqrt(mv[:3] + np.diag(q)[:3] + mv[:3])
             sy = np.sqrt(mv[3] + q[3, 3] + mv[3])
-            far = np.any(np.abs(m.xyz - xyz) > self.params.gate_sigma * sp) or \
-                abs(geo.wrap_angle(m.yaw - yaw)) > self.params.gate_sigma * sy
+            m_xyz, m_yaw = self._gated(m)
+            far = np.any(np.abs(m_xyz - xyz) > self.params.gate_sigma * sp) or \
+                abs(geo.wrap_angle(m_yaw - yaw)) > self.params.gate_sigma * sy
             if far:
                 self.suspects += 1
                 self.rejected += 1
@@ -236,8 +259,9 @@ class GtsamFixedLag(LevelFilter):
                               self.measurements.body_T_eye, m.corners.focal_px)
             self.pending.add(corner_factor(self.key, m.corners, capture,
                                            *self._session_states(),
-                                           self.params.corner_sigma_px, self.params.robust))
-            self.corners_added += len(m.corners.world_xyz)
+                                           self.params.corner_sigma_px, self.params.robust,
+                                           self._cameras(m.corners.camera)))
+            self.corners_added += len(m.corners.points_xyz)
         else:
             self.pending.add(g.PriorFactorPose3(self.key, self._pose3(m.xyz, m.yaw),
                                                 self._measurement_noise(m)))
@@ -270,8 +294,47 @@ class GtsamFixedLag(LevelFilter):
             dt = Unknown(self.dt_key)
         return tilt, dt
 
+    def _gated(self, m: Measurement) -> tuple[np.ndarray, float]:
+        """What the gate compares with the estimate: the measurement's level alignment, or
+        for fixed cameras' corners the one they put on the cameras as refined (the fused pose
+        rests on them as calibrated, and the difference is no relocalisation)."""
+        if m.corners is None or m.corners.camera_T_world is None or not self.corner_factors:
+            return m.xyz, m.yaw
+        correction = None
+        if self.camera_corrections:
+            correction = np.array([self.camera_corrections.get(int(c), np.eye(4))
+                                   for c in m.corners.camera])
+        capture = Capture(geo.inverse(m.track_T_eye), m.eye_velocity,
+                          self.measurements.body_T_eye, m.corners.focal_px)
+        tilt = self.tilt if self.tilt is not None else np.eye(4)
+        return level_alignment(geo.pose_from_xyz_yaw(*self.current), tilt, self.dt or 0.0,
+                               capture, m.corners, correction)
+
+    def _camera_key(self, c: int) -> int:
+        return self.g.symbol("k", int(c))
+
+    def _cameras(self, seen: np.ndarray | None) -> dict[int, Unknown] | None:
+        """The corrections of the fixed cameras (by index) that saw an image set's corners,
+        put in the graph with their priors the first time (``refine_cameras``; None without
+        fixed cameras or refinement)."""
+        p = self.params
+        if seen is None or not p.refine_cameras:
+            return None
+        out = {}
+        for c in map(int, np.unique(seen)):
+            if c not in self.camera_corrections:
+                self.camera_corrections[c] = np.eye(4)
+                self.pending_values.insert(self._camera_key(c), self.g.Pose3())
+                sigmas = np.r_[[np.radians(p.camera_sigma_deg)] * 3, [p.camera_sigma_m] * 3]
+                self.pending.add(self.g.PriorFactorPose3(
+                    self._camera_key(c), self.g.Pose3(),
+                    self.g.noiseModel.Diagonal.Sigmas(sigmas)))
+            out[c] = Unknown(self._camera_key(c))
+        return out
+
     def status(self):
-        """With ``refine_tilt`` and ``refine_clock``, the calibration as corrected."""
+        """With ``refine_tilt`` and ``refine_clock``, the calibration as corrected (the room
+        cameras' corrections: :attr:`camera_corrections`)."""
         s = super().status()
         if self.tilt is not None:
             s = dataclasses.replace(s, body_T_eye=s.body_T_eye @ geo.inverse(self.tilt))

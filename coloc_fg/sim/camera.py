@@ -45,6 +45,7 @@ from ..aruco.markers import MarkerLayout, placed, room_layout
 from ..aruco.pose import PoseLimits
 from ..aruco.stream import MarkerStream, marker_stream
 from ..clock import ClockModel
+from ..corners import Corners
 from ..errors import ConfigError
 from .capture import arrival_times, capture_times
 from .detection_model import DetectionModel, FastDetector, image_motion
@@ -249,11 +250,16 @@ def simulate_aruco(
     ambiguous = np.zeros(n, bool)
     rms = np.full(n, np.nan)
     sigma = np.full(n, np.inf)
+    views = []
     for i in range(n):
         seen = room.observe(i, capture[i], rng if frame_rngs is None else frame_rngs[i])
         markers[i], ambiguous[i], rms[i] = seen.markers, seen.ambiguous, seen.reprojection_px
         sigma[i] = seen.position_sigma_m
         if seen.world_T_body is not None:
             poses[i] = seen.world_T_body
+        views.append(seen.corners)
     arrival = arrival_times(capture, model.latency_ms, model.latency_jitter_ms, rng)
-    return MarkerStream(body, camera_clock, arrival, poses, markers, ambiguous, rms, sigma)
+    corners = Corners.from_images(views, camera.focal_px,
+                                  geo.inverse(rig.calibrated_world_T_camera))
+    return MarkerStream(body, camera_clock, arrival, poses, markers, ambiguous, rms, sigma,
+                        corners)

@@ -14,8 +14,9 @@ user as the mocap body's is); user ``k`` (from 0) wears ids ``first_id + 5 k`` t
 + 5 k + 4``. Every camera that sees two of its markers (``PoseLimits.min_markers``) solves
 the cube's pose (:func:`~coloc_fg.aruco.pose.camera_pose` with the cube as the layout), and
 the cameras' poses are fused (:func:`~coloc_fg.aruco.fusion.fuse_poses`); the fused pose is
-gated on its own position sigma. Each user is imaged on their own: other users do not hide
-a cube.
+gated on its own position sigma, and keeps the corners of the cameras it kept, each with its
+camera (for the corner factors, :mod:`coloc_fg.backends.corner_factors`). Each user is imaged
+on their own: other users do not hide a cube.
 """
 
 from __future__ import annotations
@@ -49,6 +50,10 @@ class Sighting(NamedTuple):
     ambiguous: bool  #: a lone marker's flip could not be told (no pose)
     reprojection_px: float  #: RMS corner reprojection error of the pose
     position_sigma_m: float  #: the largest sigma of its position (inf: no pose)
+    #: the corners the pose rests on: their points in the cube's frame (K, 3) [m], where
+    #: the cameras saw them on their normalised planes (K, 2) and which camera saw each
+    #: (K,); None without a pose
+    corners: tuple[FloatArray, FloatArray, np.ndarray] | None = None
 
 
 @dataclass(frozen=True)
@@ -185,7 +190,7 @@ class RoomObserver:
 
     def observe(self, i: int, stamp: float, rng: np.random.Generator) -> Sighting:
         """The fused pose of the cube in image set ``i``, captured at ``stamp``."""
-        poses, covs, markers, sq, ambiguous = [], [], [], [], False
+        poses, covs, markers, sq, views, ambiguous = [], [], [], [], [], False
         for c, tracker in enumerate(self.trackers):
             camera_T_cube = self.camera_T_world[c] @ self.world_T_cube[i]
             motion = image_motion(self.camera, self.cube, self.camera_T_world[c]
@@ -204,6 +209,7 @@ class RoomObserver:
             covs.append(cov)
             markers.append(pose.markers)
             sq.append(pose.reprojection_px ** 2)
+            views.append((c, *pose.corners(self.camera)))
         if not poses:
             return Sighting(None, 0, ambiguous, float("nan"), float("inf"))
         fused, cov, kept = fuse_poses(np.array(poses), np.array(covs))
@@ -212,4 +218,7 @@ class RoomObserver:
         rms = float(np.sqrt(np.sum(np.asarray(sq)[kept] * n) / n.sum()))
         if sigma > self.limits.max_position_sigma_m:
             return Sighting(None, int(n.sum()), False, rms, sigma)
-        return Sighting(fused, int(n.sum()), False, rms, sigma)
+        used = [v for v, k in zip(views, kept, strict=True) if k]
+        corners = (np.concatenate([v[1] for v in used]), np.concatenate([v[2] for v in used]),
+                   np.concatenate([np.full(len(v[1]), v[0]) for v in used]))
+        return Sighting(fused, int(n.sum()), False, rms, sigma, corners)

@@ -29,6 +29,7 @@ from .camera import ArucoModel, simulate_aruco
 from .headset import HeadsetModel, HeadsetRecording, simulate_headset
 from .mocap import MocapModel, simulate_mocap
 from .motion import head_and_hands, recorded_head
+from .room_cameras import CameraRig
 from .walk import CALIBRATION_LOOK, WalkParams
 
 SCENARIOS = ("line", "patrol", "circle", "multi_user")
@@ -156,6 +157,13 @@ def _single_user_segments(name: str, cfg: SimConfig) -> list[pa.Segment]:
     return make(reps, cfg.walk)
 
 
+def room_rig(markers: ArucoModel, seed: int) -> CameraRig:
+    """The room cameras of the runs of ``seed`` (``room_cameras``): their true poses and as
+    calibrated (the errors depend on the seed only)."""
+    rng = np.random.default_rng([seed, _ROOM_SEED_INDEX])
+    return markers.room.build(markers.layout.side_m, rng)
+
+
 def placed_layout(model: ArucoModel, seed: int) -> MarkerLayout:
     """The room's markers as placed in the runs of ``seed`` (``headset_camera``; the lab's
     markers are the same in every run and calibration recording of a seed)."""
@@ -212,8 +220,7 @@ def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 
     if room:
         for i in range(n_users):  # every user's cube has its ids, before any is simulated
             markers.cube.layout(i)
-        rig = markers.room.build(markers.layout.side_m,
-                                 np.random.default_rng([seed, _ROOM_SEED_INDEX]))
+        rig = room_rig(markers, seed)
     walk = cfg.walk
     if name == CALIBRATION:
         walk = WalkParams(**{**walk.__dict__, **CALIBRATION_LOOK})

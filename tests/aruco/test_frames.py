@@ -72,7 +72,7 @@ def test_frames_give_the_cameras_poses(recording):
     misses = []
     for k in np.flatnonzero(m):
         view = stream.corners.view(k)
-        p = geo.transform_points(geo.inverse(world_T_camera[k]), view.world_xyz)
+        p = geo.transform_points(geo.inverse(world_T_camera[k]), view.points_xyz)
         misses.append(view.focal_px * (view.normalised - p[:, :2] / p[:, 2:]))
     assert np.median(np.abs(np.concatenate(misses))) < 0.5  # px
     assert all(stream.corners.view(k) is None for k in np.flatnonzero(~m))

@@ -65,7 +65,7 @@ def _seen(world_T_track, tilt, dt, capture, points):
     eye_T_track = capture.eye_T_track
     moved = geo.exp(-dt * capture.velocity)  # to first order in the translation, as modelled
     moved[:3, 3] = -dt * capture.velocity[3:]
-    camera_T_world = capture.camera_T_eye @ geo.inverse(tilt) @ moved @ eye_T_track \
+    camera_T_world = capture.body_T_eye @ geo.inverse(tilt) @ moved @ eye_T_track \
         @ geo.inverse(world_T_track)
     p = geo.transform_points(camera_T_world, points)
     return p[:, :2] / p[:, 2:]
@@ -161,17 +161,25 @@ def test_noise_free_corners_recover_the_alignment_and_mend_the_calibration():
     average) although the calibration is 0.2 degrees and 5 ms off, and mend both, where the
     poses on the same calibration are off by more than 3 mm on average."""
     user = _session(noise=False)
-    body_T_eye = _miscalibrated(user, 0.2)
+    backend = assert_the_corners_mend(user, _miscalibrated(user, 0.2), 0.0003)
+    assert backend.corners_added > 10_000
+
+
+def assert_the_corners_mend(user, body_T_eye, mean_m):
+    """The corners on the calibration ``body_T_eye`` and a clock 5 ms off put a still
+    alignment within 1 mm (worst) and ``mean_m`` on average, and mend the offset to 0.01
+    degrees and the clock to 0.2 ms, where the poses on the same calibration are off by more
+    than 3 mm on average; the backend on the corners."""
     backend = make_backend("gtsam_fixed_lag", {"factors": "corners"}, DriftModel())
     err = _replay(backend, user, body_T_eye, 0.005)
-    assert backend.corners_added > 10_000
-    assert err.max() < 0.001 and err.mean() < 0.0003
+    assert err.max() < 0.001 and err.mean() < mean_m
     s = backend.status()
     mended = geo.inverse(s.body_T_eye) @ user.truth.body_T_eye
     assert np.degrees(geo.rotation_angle(mended)) < 0.01
     assert abs(s.clock_offset_s) < 0.0002
     poses = _replay(make_backend("gtsam_fixed_lag", {}, DriftModel()), user, body_T_eye, 0.005)
     assert poses.mean() > 0.003
+    return backend
 
 
 def test_noise_free_corners_with_the_truth_are_exact():
@@ -242,6 +250,8 @@ def test_mocap_measurements_still_enter_as_poses():
     ({"pose_noise": "corners"}, "pose_noise: expected one of 'learned', 'pnp'"),
     ({"tilt_sigma_deg": 20.0}, "tilt_sigma_deg"),
     ({"clock_sigma_ms": -1.0}, "clock_sigma_ms"),
+    ({"camera_sigma_m": 0.0}, "camera_sigma_m"),
+    ({"camera_sigma_deg": 11.0}, "camera_sigma_deg"),
     ({"factors": "corners", "self_calibrate": True}, "do not go together"),
 ])
 def test_bad_corner_settings_are_refused(params, message):

@@ -55,17 +55,21 @@ def test_each_pose_keeps_the_corners_it_rests_on():
         @ geo.inverse(user.truth.body_T_eye)
     for k in np.flatnonzero(m)[::10]:
         view = ref.corners.view(k)
-        assert len(view.world_xyz) == 4 * ref.markers[k]
-        p = geo.transform_points(geo.inverse(world_T_camera[k]), view.world_xyz)
+        assert len(view.points_xyz) == 4 * ref.markers[k]
+        p = geo.transform_points(geo.inverse(world_T_camera[k]), view.points_xyz)
         # to 0.01 px: the truth is interpolated between its 100 Hz samples here
         np.testing.assert_allclose(view.normalised, p[:, :2] / p[:, 2:], rtol=0, atol=1.25e-5)
     samples = ref.samples(user.truth.body_T_eye)
     assert len(samples.corners) == m.sum() and len(samples[3:9].corners) == 6
 
 
-def test_the_room_cameras_keep_no_corners():
+def test_the_room_cameras_keep_their_corners_but_no_detections():
+    """Each corner with the camera that saw it (its calibrated ``camera_T_world``; where they
+    are: ``tests/backends/test_room_corner_factors.py``), and only posed image sets have
+    them; no detections to solve again."""
     ref = _user(duration=5.0, setup="room_cameras").reference
-    assert ref.corners is None and ref.detections is None
+    assert ref.corners.cameras.shape == (4, 4, 4) and ref.detections is None
+    assert np.array_equal(np.diff(ref.corners.offsets) > 0, ref.measured)
     with pytest.raises(ValueError, match="keeps no detections"):
         relocated(ref, ArucoModel().layout.build(), ArucoModel().camera())
 
@@ -78,7 +82,7 @@ def test_the_poses_solved_again_on_the_same_layout_are_the_same():
     for name in ("world_T_body", "markers", "ambiguous", "reprojection_px", "position_sigma_m",
                  "capture_stamps", "arrival_stamps"):
         np.testing.assert_array_equal(getattr(again, name), getattr(ref, name))
-    np.testing.assert_array_equal(again.corners.world_xyz, ref.corners.world_xyz)
+    np.testing.assert_array_equal(again.corners.points_xyz, ref.corners.points_xyz)
 
 
 def test_hand_placed_markers_are_seen_where_they_are_and_solved_where_planned():
