@@ -173,7 +173,7 @@ def test_noise_free_corners_recover_the_alignment_and_mend_the_calibration():
 def test_noisy_corners_are_as_close_as_poses(seed):
     """Detector noise, the cameras' calibration error (1 mm / 0.05 degrees), SLAM drift and
     jitter, the true offset: the corners, the cameras refined, at least 1.5x closer than the
-    poses, mean and 95th percentile (measured: 2.3-2.6x, 2.0-2.3x)."""
+    poses, mean and 95th percentile (measured: 2.6-3.9x, 2.1-4.6x)."""
     user = _session(noise=True, seed=seed)
     poses, corners = (_replay(make_backend("gtsam_fixed_lag", params, None), user,
                               user.truth.body_T_eye, 0.0)
@@ -186,8 +186,8 @@ def test_the_corners_mend_the_cameras_calibration():
     """Exact corners, a still headset, the cameras' room poses calibrated 2 mm / 0.1 degrees
     off (sigma per axis): refining the cameras (``refine_cameras``, the default) puts the
     alignment at least 3x closer than the corners on the cameras as calibrated (measured:
-    2.8 vs 13.7 mm on average) and takes the cameras' rotation errors down by at least half
-    on average (measured: 0.16 to 0.04 degrees)."""
+    2.2 vs 14.2 mm on average) and takes the cameras' rotation errors down by at least half
+    on average (measured: 0.16 to 0.02 degrees)."""
     off = RoomCameras(pose_error_m=0.002, pose_error_deg=0.1)
     aruco = ArucoModel(setup="room_cameras", detection=EXACT, latency_jitter_ms=0.0,
                        exposure_ms=0.0, room=off)

@@ -46,8 +46,8 @@ def test_every_strategy_runs_and_smoothed_leads():
     for scenario, user in (("patrol", "user1"), ("multi_user", "user1"),
                            ("multi_user", "user2")):
         # the corners, the cameras refined, closer than the poses and than the corners on
-        # the cameras as calibrated, without a jump (measured: 0.35-0.51 cm, 0.66-0.81 and
-        # 0.59-0.76)
+        # the cameras as calibrated, without a jump (measured: 0.34-0.51 cm, 0.66-0.81 and
+        # 0.60-0.76)
         corners = rows[(scenario, user, "smoothed_corners", "ate_rmse")]
         assert rows[(scenario, user, "smoothed_corners", "jumps")] == 0
         assert corners < rows[(scenario, user, "smoothed", "ate_rmse")]
