@@ -50,7 +50,7 @@ from .. import geometry as geo
 from ..drift import about_the_eye_tangent
 from ..errors import ColocError
 from ..factors import RobustLoss, robust_noise
-from .corner_factors import Capture, Unknown, corner_factor, level_alignment
+from .corner_factors import Unknown, corner_factor, level_alignment
 from .level import LevelFilter, Measurement
 
 #: the sigma of a keyframe's x, y, z [m] and yaw [rad] in the prior that holds it level (none)
@@ -255,9 +255,7 @@ class GtsamFixedLag(LevelFilter):
             self.suspects = 0
         g = self.g
         if m.corners is not None and self.corner_factors:
-            capture = Capture(geo.inverse(m.track_T_eye), m.eye_velocity,
-                              self.measurements.body_T_eye, m.corners.focal_px)
-            self.pending.add(corner_factor(self.key, m.corners, capture,
+            self.pending.add(corner_factor(self.key, m.corners, self.capture(m),
                                            *self._session_states(),
                                            self.params.corner_sigma_px, self.params.robust,
                                            self._cameras(m.corners.camera)))
@@ -304,11 +302,9 @@ class GtsamFixedLag(LevelFilter):
         if self.camera_corrections:
             correction = np.array([self.camera_corrections.get(int(c), np.eye(4))
                                    for c in m.corners.camera])
-        capture = Capture(geo.inverse(m.track_T_eye), m.eye_velocity,
-                          self.measurements.body_T_eye, m.corners.focal_px)
         tilt = self.tilt if self.tilt is not None else np.eye(4)
         return level_alignment(geo.pose_from_xyz_yaw(*self.current), tilt, self.dt or 0.0,
-                               capture, m.corners, correction)
+                               self.capture(m), m.corners, correction)
 
     def _camera_key(self, c: int) -> int:
         return self.g.symbol("k", int(c))

@@ -308,9 +308,7 @@ class LevelFilter(Backend):
         if self.params.pose_noise != "pnp" or m.corners is None or m.track_T_eye is None:
             return None
         world_T_track = geo.pose_from_xyz_yaw(m.xyz, m.yaw)
-        capture = Capture(geo.inverse(m.track_T_eye), np.zeros(6), self.measurements.body_T_eye,
-                          m.corners.focal_px)
-        cov = alignment_covariance(world_T_track, capture, m.corners,
+        cov = alignment_covariance(world_T_track, self.capture(m, moving=False), m.corners,
                                    self.params.corner_sigma_px)
         x_axis = (world_T_track @ m.track_T_eye)[:3, 0]  # the eye's, in the world
         grad = np.array([-x_axis[1], x_axis[0], 0.0]) / max(x_axis[0]**2 + x_axis[1]**2, 1e-12)
@@ -320,6 +318,14 @@ class LevelFilter(Backend):
         L[1:, :3] = -geo.skew(m.cam_xyz) @ (np.eye(3) - np.outer([0.0, 0.0, 1.0], heading))
         L[1:, 3:] = np.eye(3)
         return L @ cov @ L.T
+
+    def capture(self, m: Measurement, moving: bool = True) -> Capture:
+        """What a corner factor knows of a measurement with corners: the headset's pose at
+        its capture instant, the eye's velocity then (zero unless ``moving``), the calibrated
+        offset and the camera's focal lengths."""
+        velocity = m.eye_velocity if moving else np.zeros(6)
+        return Capture(geo.inverse(m.track_T_eye), velocity, self.measurements.body_T_eye,
+                       m.corners.focal_px)
 
     def measurement_covariance(self, m: Measurement) -> FloatArray:
         """Covariance (4, 4) of a measurement's (x, y, z, yaw): ``noise``'s sigmas, the

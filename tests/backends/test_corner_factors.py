@@ -17,6 +17,7 @@ from coloc_fg.factors import RobustLoss, robust_weights
 from coloc_fg.sim import HeadsetModel, SimConfig, simulate
 from coloc_fg.sim.camera import EYE_R_OPENCV, ArucoModel
 from coloc_fg.sim.detection_model import DetectionModel
+from coloc_fg.sim.room_cameras import RoomCameras
 
 STILL = dict(pos_rw_per_sqrt_s=0.0, pos_rw_per_sqrt_m=0.0, yaw_rw_per_sqrt_s_deg=0.0,
              yaw_rw_per_sqrt_m_deg=0.0, noise_pos_m=0.0, noise_rot_deg=0.0, reloc_per_min=0.0)
@@ -202,22 +203,26 @@ def test_noisy_corners_are_as_close_as_poses(seed):
     assert np.percentile(corners, 95) < 1.1 * np.percentile(poses, 95)
 
 
+@pytest.mark.parametrize("setup, least", [("headset_camera", 1.5), ("room_cameras", 1.1)])
 @pytest.mark.parametrize("backend", ["gtsam_fixed_lag", "filterpy_kf"])
 @pytest.mark.parametrize("seed", range(2))
-def test_poses_weighed_by_their_pnp_covariance_win_where_only_the_pixels_are_noisy(backend,
-                                                                                   seed):
-    """A still headset without jitter, the true calibration, the detector's noise only: each
-    pose weighed by its own covariance (``pose_noise: pnp``) is at least 1.5x closer than
-    every pose weighed alike (the learned noise), mean and 95th percentile (measured:
-    2.4-4.4x). On the paper's protocol it is not better (``configs/sweeps/pose_noise.yaml``,
-    the README)."""
+def test_poses_weighed_by_their_pnp_covariance_win_where_only_the_pixels_are_noisy(
+        setup, least, backend, seed):
+    """A still headset without jitter, the true calibration (the room cameras' too), the
+    detector's noise only: each pose weighed by its own covariance (``pose_noise: pnp``; a
+    fused pose by its cameras' corners) is at least ``least`` times closer than every pose
+    weighed alike (the learned noise), mean and 95th percentile (measured: 2.4-4.4x with the
+    headset camera, 1.2-1.7x with the room cameras). On the paper's protocol it is not
+    better (``configs/sweeps/pose_noise.yaml``, the README)."""
+    exact = RoomCameras(pose_error_m=0.0, pose_error_deg=0.0)
     cfg = SimConfig(duration_s=60.0, headset=HeadsetModel(**STILL), reference="aruco",
-                    aruco=ArucoModel(latency_jitter_ms=0.0, exposure_ms=0.0))
+                    aruco=ArucoModel(setup=setup, latency_jitter_ms=0.0, exposure_ms=0.0,
+                                     room=exact))
     user = simulate("multi_user", cfg, seed=seed).users[0]
     learned, pnp = (_replay(make_backend(backend, params, None), user, user.truth.body_T_eye,
                             0.0) for params in ({}, {"pose_noise": "pnp"}))
-    assert 1.5 * pnp.mean() < learned.mean()
-    assert 1.5 * np.percentile(pnp, 95) < np.percentile(learned, 95)
+    assert least * pnp.mean() < learned.mean()
+    assert least * np.percentile(pnp, 95) < np.percentile(learned, 95)
 
 
 def test_a_gap_longer_than_the_lag_keeps_the_session_states():

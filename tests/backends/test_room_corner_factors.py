@@ -170,7 +170,7 @@ def test_noise_free_corners_recover_the_alignment_and_mend_the_calibration():
 
 
 @pytest.mark.parametrize("seed", range(2))
-def test_noisy_corners_are_as_close_as_poses(seed):
+def test_noisy_corners_are_closer_than_the_poses(seed):
     """Detector noise, the cameras' calibration error (1 mm / 0.05 degrees), SLAM drift and
     jitter, the true offset: the corners, the cameras refined, at least 1.5x closer than the
     poses, mean and 95th percentile (measured: 2.6-3.9x, 2.1-4.6x)."""
@@ -210,26 +210,6 @@ def test_the_corners_mend_the_cameras_calibration():
         before.append(geo.rotation_angle(true @ geo.inverse(calibrated)))
         after.append(geo.rotation_angle(true @ geo.inverse(correction @ calibrated)))
     assert np.mean(after) < 0.5 * np.mean(before)
-
-
-@pytest.mark.parametrize("backend", ["gtsam_fixed_lag", "filterpy_kf"])
-@pytest.mark.parametrize("seed", range(2))
-def test_poses_weighed_by_their_pnp_covariance_win_where_only_the_pixels_are_noisy(backend,
-                                                                                   seed):
-    """The room cameras exactly calibrated, a still headset without jitter, the detector's
-    noise only: each fused pose weighed by the covariance of its cameras' corners
-    (``pose_noise: pnp``) is at least 1.1x closer than every pose weighed alike, mean and
-    95th percentile (measured: 1.2-1.7x)."""
-    exact = RoomCameras(pose_error_m=0.0, pose_error_deg=0.0)
-    aruco = ArucoModel(setup="room_cameras", latency_jitter_ms=0.0, exposure_ms=0.0,
-                       room=exact)
-    cfg = SimConfig(duration_s=60.0, headset=HeadsetModel(**STILL), reference="aruco",
-                    aruco=aruco)
-    user = simulate("multi_user", cfg, seed=seed).users[0]
-    learned, pnp = (_replay(make_backend(backend, params, None), user, user.truth.body_T_eye,
-                            0.0) for params in ({}, {"pose_noise": "pnp"}))
-    assert 1.1 * pnp.mean() < learned.mean()
-    assert 1.1 * np.percentile(pnp, 95) < np.percentile(learned, 95)
 
 
 def test_the_corners_level_alignment_is_where_they_were_seen():
