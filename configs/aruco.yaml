@@ -27,6 +27,9 @@ strategies:
   - name: smoothed                    # the markers' corners in the graph instead of poses
     label: smoothed_corners
     params: {backend: gtsam_fixed_lag, backend_params: {factors: corners}}
+  - name: smoothed                    # the corners in the Kalman filter's update
+    label: smoothed_kf_corners
+    params: {backend: filterpy_kf, backend_params: {factors: corners}}
 
 walk:
   speed_mps: 0.6

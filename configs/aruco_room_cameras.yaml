@@ -32,6 +32,9 @@ strategies:
   - name: smoothed                    # the corners on the cameras as calibrated
     label: smoothed_corners_held
     params: {backend: gtsam_fixed_lag, backend_params: {factors: corners, refine_cameras: false}}
+  - name: smoothed                    # the corners (cameras refined) in the Kalman filter
+    label: smoothed_kf_corners
+    params: {backend: filterpy_kf, backend_params: {factors: corners}}
 
 walk:
   speed_mps: 0.6

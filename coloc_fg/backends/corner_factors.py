@@ -132,6 +132,20 @@ def _fixed_reprojection(world_T_track: FloatArray, tilt: FloatArray, dt: float,
     return focal * (xy - seen), d_x, d_tilt, d_dt, d_calibrated @ _moving(calibrated)
 
 
+def misses(world_T_track: FloatArray, tilt: FloatArray, dt: float, capture: Capture,
+           corners: CornerView, correction: FloatArray | None = None
+           ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray | None]:
+    """An image's (or image set's) corners' misses [px] and their Jacobians, as
+    :func:`reprojection`'s, and with fixed cameras the Jacobian (K, 2, 6) with respect to
+    each corner's camera's ``correction`` (K, 4, 4; the identity without one); None for the
+    headset camera."""
+    if corners.camera_T_world is None:
+        return (*reprojection(world_T_track, tilt, dt, capture, corners.points_xyz,
+                              corners.normalised), None)
+    return _fixed_reprojection(world_T_track, tilt, dt, capture, corners.points_xyz,
+                               corners.normalised, corners.camera_T_world, correction)
+
+
 def _projection(p: FloatArray, focal: FloatArray) -> tuple[FloatArray, FloatArray]:
     """Points ``p`` (K, 3) in a camera's frame on its normalised plane (K, 2), and ``d(f
     x)/dp`` (K, 2, 3) (depths below MIN_DEPTH_M held there)."""
@@ -203,7 +217,7 @@ def corner_factor(key: int, corners: CornerView, capture: Capture, tilt: FloatAr
 
     tilt_is_key, dt_is_key = isinstance(tilt, Unknown), isinstance(dt, Unknown)
     keys = [key] + ([tilt.key] if tilt_is_key else []) + ([dt.key] if dt_is_key else [])
-    points, seen, fixed = corners.points_xyz, corners.normalised, corners.camera_T_world
+    points, fixed = corners.points_xyz, corners.camera_T_world
     # the refined cameras this image set saw, each with its corners
     refined = [] if fixed is None or not cameras else \
         [(cameras[c].key, corners.camera == c) for c in np.unique(corners.camera)
@@ -214,15 +228,13 @@ def corner_factor(key: int, corners: CornerView, capture: Capture, tilt: FloatAr
     def error(this, values, H):
         t = values.atPose3(keys[1]).matrix() if tilt_is_key else tilt
         d = float(values.atVector(keys[first_camera - 1])[0]) if dt_is_key else dt
-        x = values.atPose3(key).matrix()
+        correction = None
         if refined:
             correction = np.tile(np.eye(4), (len(points), 1, 1))
             for k, rows in refined:
                 correction[rows] = values.atPose3(k).matrix()
-            r, d_x, d_tilt, d_dt, d_cam = _fixed_reprojection(x, t, d, capture, points, seen,
-                                                              fixed, correction)
-        else:
-            r, d_x, d_tilt, d_dt = reprojection(x, t, d, capture, points, seen, fixed)
+        r, d_x, d_tilt, d_dt, d_cam = misses(values.atPose3(key).matrix(), t, d, capture,
+                                             corners, correction)
         # each corner whitened and weighed by the loss, as by a robust noise model of its own
         r = r / sigma_px
         root = np.sqrt(robust_weights(loss, np.linalg.norm(r, axis=1)))

@@ -40,17 +40,15 @@ calibrated), and measurements without corners (mocap) still enter as poses.
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
-from typing import Literal
 
 import numpy as np
 
 from .. import geometry as geo
 from ..drift import about_the_eye_tangent
 from ..errors import ColocError
-from ..factors import RobustLoss, robust_noise
-from .corner_factors import Unknown, corner_factor, level_alignment
+from ..factors import robust_noise
+from .corner_factors import Unknown, corner_factor
 from .level import LevelFilter, Measurement
 
 #: the sigma of a keyframe's x, y, z [m] and yaw [rad] in the prior that holds it level (none)
@@ -69,36 +67,10 @@ class GtsamFixedLag(LevelFilter):
         #: of a measurement (in position or yaw): a faster drift gets denser states
         keyframe_drift_sigmas: float = 2.0
         lag_s: float = 2.0  #: history the smoother keeps
-        robust: RobustLoss = RobustLoss.HUBER
         level_sigma_deg: float = 0.01  #: how tightly roll and pitch are held at zero
-        #: how a marker measurement enters: its ``pose`` (a prior), or its ``corners`` (a
-        #: reprojection factor each; see the module docstring)
-        factors: Literal["pose", "corners"] = "pose"
-        #: ``corners``: estimate the tilt of ``eye_T_camera`` too, within this of the
-        #: calibration's
-        refine_tilt: bool = True
-        tilt_sigma_deg: float = 0.5
-        #: ``corners``: correct the calibrated clock offset too, within this of it [ms]
-        refine_clock: bool = True
-        clock_sigma_ms: float = 20.0
-        #: ``corners`` of fixed cameras (``room_cameras``): correct each camera's calibrated
-        #: room pose too, within these of it (sigma per axis)
-        refine_cameras: bool = True
-        camera_sigma_m: float = 0.002
-        camera_sigma_deg: float = 0.1
 
         def __post_init__(self) -> None:
             super().__post_init__()
-            if self.factors not in ("pose", "corners"):
-                raise ValueError(f"factors must be 'pose' or 'corners', got {self.factors!r}")
-            for name, most in (("tilt_sigma_deg", 10.0), ("clock_sigma_ms", 1000.0),
-                               ("camera_sigma_m", 1.0), ("camera_sigma_deg", 10.0)):
-                if not 0 < getattr(self, name) <= most:
-                    raise ValueError(f"{name} must be in (0, {most:g}], got "
-                                     f"{getattr(self, name)}")
-            if self.factors == "corners" and self.self_calibrate:
-                raise ValueError("factors 'corners' and self_calibrate do not go together: "
-                                 "with corners, refine_tilt corrects the camera's offset")
             if not 0 < self.level_sigma_deg <= 10.0:
                 raise ValueError(f"level_sigma_deg must be in (0, 10] deg, got "
                                  f"{self.level_sigma_deg}")
@@ -124,22 +96,9 @@ class GtsamFixedLag(LevelFilter):
         self.pending_stamps: dict[int, float] = {}
         self.suspects = 0
         self.new_segment = True
-        self.corners_added = 0  #: corners put in the graph (``factors: corners``)
-        self.tilt_key = gtsam.symbol("c", 0)  #: the offset's tilt (``refine_tilt``)
-        self.tilt: np.ndarray | None = None  #: its estimate, once in the graph
-        self.dt_key = gtsam.symbol("d", 0)  #: the capture instants' (``refine_clock``)
-        self.dt: float | None = None  #: its estimate [s], once in the graph
-        #: each fixed camera's correction of its calibrated pose (``refine_cameras``; by its
-        #: index), once in the graph: ``camera_T_world = correction @ calibrated``
-        self.camera_corrections: dict[int, np.ndarray] = {}
-
-    @property
-    def corner_factors(self) -> bool:
-        """Do marker measurements enter as their corners (``factors: corners``)?"""
-        return self.params.factors == "corners"
-
-    def wants_corners(self) -> bool:
-        return self.corner_factors or super().wants_corners()
+        #: the keys of the session's corrections (``refine_tilt``, ``refine_clock``)
+        self.tilt_key = gtsam.symbol("c", 0)
+        self.dt_key = gtsam.symbol("d", 0)
 
     def _measurement_noise(self, m: Measurement):
         """A measurement's noise: its yaw turns it about its eye
@@ -235,7 +194,7 @@ class GtsamFixedLag(LevelFilter):
             # the estimate's uncertainty (about a measurement's), the drift, the measurement
             sp = np.sqrt(mv[:3] + np.diag(q)[:3] + mv[:3])
             sy = np.sqrt(mv[3] + q[3, 3] + mv[3])
-            m_xyz, m_yaw = self._gated(m)
+            m_xyz, m_yaw = self.gated(m, geo.pose_from_xyz_yaw(xyz, yaw))
             far = np.any(np.abs(m_xyz - xyz) > self.params.gate_sigma * sp) or \
                 abs(geo.wrap_angle(m_yaw - yaw)) > self.params.gate_sigma * sy
             if far:
@@ -292,20 +251,6 @@ class GtsamFixedLag(LevelFilter):
             dt = Unknown(self.dt_key)
         return tilt, dt
 
-    def _gated(self, m: Measurement) -> tuple[np.ndarray, float]:
-        """What the gate compares with the estimate: the measurement's level alignment, or
-        for fixed cameras' corners the one they put on the cameras as refined (the fused pose
-        rests on them as calibrated, and the difference is no relocalisation)."""
-        if m.corners is None or m.corners.camera_T_world is None or not self.corner_factors:
-            return m.xyz, m.yaw
-        correction = None
-        if self.camera_corrections:
-            correction = np.array([self.camera_corrections.get(int(c), np.eye(4))
-                                   for c in m.corners.camera])
-        tilt = self.tilt if self.tilt is not None else np.eye(4)
-        return level_alignment(geo.pose_from_xyz_yaw(*self.current), tilt, self.dt or 0.0,
-                               self.capture(m), m.corners, correction)
-
     def _camera_key(self, c: int) -> int:
         return self.g.symbol("k", int(c))
 
@@ -327,16 +272,6 @@ class GtsamFixedLag(LevelFilter):
                     self.g.noiseModel.Diagonal.Sigmas(sigmas)))
             out[c] = Unknown(self._camera_key(c))
         return out
-
-    def status(self):
-        """With ``refine_tilt`` and ``refine_clock``, the calibration as corrected (the room
-        cameras' corrections: :attr:`camera_corrections`)."""
-        s = super().status()
-        if self.tilt is not None:
-            s = dataclasses.replace(s, body_T_eye=s.body_T_eye @ geo.inverse(self.tilt))
-        if self.dt is not None:  # captured dt later on the headset's clock: offset - dt
-            s = dataclasses.replace(s, clock_offset_s=s.clock_offset_s - self.dt)
-        return s
 
     def estimate(self):
         if self.current is None:

@@ -1,175 +1,42 @@
-"""The helpers the built-in backends are made of: the level alignment each reference
-measurement implies, and a base class that turns measurements into a backend.
-
-Every measurement ``j``, captured at headset time ``c_j`` (its capture stamp minus the clock
-offset), paired with the headset's own eye pose at that instant, ``track_T_eye(c_j)``
-(interpolated from the frames already seen, :class:`HeadsetBuffer`), measures the alignment
-directly (:class:`LevelMeasurements`):
-
-    world_T_track(c_j) = world_T_body_j @ body_T_eye @ inv(track_T_eye(c_j))
-
-Both the headset's tracking frame and the room are gravity-aligned, so the alignment is level:
-x, y, z and yaw. :class:`LevelFilter` is a :class:`~coloc_fg.backends.base.Backend` that feeds
-such measurements to :meth:`LevelFilter.update` (what a subclass implements: fuse them with
-the drift model, reject outliers, detect relocalisations), with the noise it weighs them by
-(``noise``: drift model and measurement sigmas) estimated online from the measurements by
-default (``adaptive``, :mod:`.adaptive`), or, for a marker measurement with ``pose_noise:
-pnp``, its own covariance from its corners (:meth:`LevelFilter.pnp_covariance`), and
-optionally with self-calibration
+"""The base class of the built-in backends: it turns reference measurements into the level
+alignment each implies (:mod:`.measurements`) and feeds them to :meth:`LevelFilter.update`
+(what a subclass implements: fuse them with the drift model, reject outliers, detect
+relocalisations), with the noise it weighs them by (``noise``: drift model and measurement
+sigmas) estimated online from the measurements by default (``adaptive``, :mod:`.adaptive`),
+or, for a marker measurement with ``pose_noise: pnp``, its own covariance from its corners
+(:meth:`LevelFilter.pnp_covariance`), and optionally with self-calibration
 (:class:`~coloc_fg.backends.self_calibration.SelfCalibration`).
+
+With ``factors: corners`` a marker measurement's corners enter instead of its pose
+(:mod:`.corner_factors`); the calibration's errors that the corners see and a level alignment
+cannot absorb are then states of the whole session, kept here whatever the backend does
+with them (:class:`LevelFilter`'s ``tilt``, ``dt`` and ``camera_corrections``): a correction
+of the camera's tilt (``refine_tilt``), of the capture instants (``refine_clock``) and of each
+fixed room camera's calibrated pose (``refine_cameras``).
 """
 
 from __future__ import annotations
 
 from abc import abstractmethod
-from collections import deque
 from dataclasses import dataclass, field
 from typing import Literal
 
 import numpy as np
 
 from .. import geometry as geo
-from ..clock import ClockModel, as_clock
+from ..clock import ClockModel
 from ..corners import CornerView
 from ..drift import DriftModel, about_the_eye
+from ..factors import RobustLoss
 from ..geometry import FloatArray
 from .adaptive import NoiseEstimate, NoiseEstimator
 from .base import Backend, BackendStatus
-from .corner_factors import Capture, alignment_covariance
+from .corner_factors import Capture, alignment_covariance, level_alignment
+from .measurements import HeadsetBuffer, LevelMeasurements, Measurement
 from .self_calibration import SelfCalibration
 
-
-@dataclass(frozen=True)
-class Measurement:
-    """The level alignment one reference measurement implies."""
-
-    t: float  #: headset clock [s]
-    xyz: FloatArray  #: (3,) [m]
-    yaw: float  #: [rad]
-    distance_m: float  #: distance the eye walked since the previous measurement
-    cam_xyz: FloatArray  #: the eye in the track frame at the measurement's instant [m]
-    #: a marker measurement's corners (:mod:`coloc_fg.corners`), the headset's own pose
-    #: ``track_T_eye`` at its instant (4, 4) and the eye's velocity then (6,: angular, linear,
-    #: in the eye's frame; :meth:`HeadsetBuffer.motion_at`); None for others
-    corners: CornerView | None = None
-    track_T_eye: FloatArray | None = None
-    eye_velocity: FloatArray | None = None
-
-
-class HeadsetBuffer:
-    """The recent headset poses as (time, position, yaw): enough to interpolate, at a past
-    capture time, what the level alignment uses of ``track_T_eye`` (and the whole pose with
-    the eye's velocity, :meth:`motion_at`)."""
-
-    def __init__(self, seconds: float = 2.0):
-        self.seconds = seconds
-        self.stamps: deque[float] = deque()
-        self.yaws: deque[float] = deque()  #: continuous (unwrapped), to interpolate
-        self.poses: deque[FloatArray] = deque()
-
-    def add(self, t: float, pose: FloatArray) -> None:
-        yaw = geo.heading(pose)
-        if self.yaws:  # keep yaw continuous, so that it interpolates linearly
-            yaw = self.yaws[-1] + geo.wrap_angle(yaw - self.yaws[-1])
-        self.stamps.append(t)
-        self.yaws.append(yaw)
-        self.poses.append(np.array(pose, dtype=float))  # a copy: the caller's may change
-        while self.stamps[0] < t - self.seconds:
-            self.stamps.popleft()
-            self.yaws.popleft()
-            self.poses.popleft()
-
-    def _bracket(self, t: float) -> tuple[int, float] | None:
-        """``(k, a)``: ``t`` lies a fraction ``a`` of the way from frame ``k - 1`` to ``k``
-        (``k == 0``: at the first frame); None outside the span or across a gap."""
-        stamps = self.stamps
-        if not stamps or t < stamps[0] or t > stamps[-1]:
-            return None
-        k = len(stamps) - 1
-        while k > 0 and stamps[k - 1] > t:  # captures are recent: search from the newest
-            k -= 1
-        if k == 0:
-            return 0, 1.0
-        t0, t1 = stamps[k - 1], stamps[k]
-        if t1 - t0 > 0.1:  # never interpolate across a headset gap
-            return None
-        return k, (t - t0) / (t1 - t0) if t1 > t0 else 1.0
-
-    def at(self, t: float) -> tuple[FloatArray, float] | None:
-        """Position and yaw at ``t`` (None outside the buffered span or across a gap)."""
-        b = self._bracket(t)
-        if b is None:
-            return None
-        k, a = b
-        if k == 0:
-            return self.poses[0][:3, 3], self.yaws[0]
-        p0, p1 = self.poses[k - 1][:3, 3], self.poses[k][:3, 3]
-        return p0 + a * (p1 - p0), self.yaws[k - 1] + a * (self.yaws[k] - self.yaws[k - 1])
-
-    def motion_at(self, t: float) -> tuple[FloatArray, FloatArray] | None:
-        """``track_T_eye`` (4, 4) at ``t`` (position linear, rotation SLERP) and the eye's
-        velocity in its own frame then (6,): angular [rad/s], linear [m/s], from the two
-        frames around ``t`` (zero while there is one frame only); None as :meth:`at`."""
-        b = self._bracket(t)
-        if b is None:
-            return None
-        k, a = b
-        if k == 0:
-            return self.poses[0], np.zeros(6)
-        p0, p1 = self.poses[k - 1], self.poses[k]
-        dt = self.stamps[k] - self.stamps[k - 1]
-        pose = geo.interpolate_pairs(p0, p1, a)
-        rel = geo.log(geo.inverse(p0) @ p1)[:3]
-        linear = pose[:3, :3].T @ (p1[:3, 3] - p0[:3, 3])
-        return pose, np.concatenate([rel, linear]) / max(dt, 1e-9)
-
-
-class LevelMeasurements:
-    """Turns reference measurements into :class:`Measurement`: the recent headset frames, the
-    distance walked between measurements, and the calibration (``body_T_eye``, clock offset)."""
-
-    def __init__(self) -> None:
-        self.buffer = HeadsetBuffer()
-        self.body_T_eye = np.eye(4)
-        self.clock = ClockModel()
-        self.last_eye_xyz: FloatArray | None = None
-        self.walked_m = 0.0
-
-    def calibrate(self, body_T_eye: FloatArray, clock: ClockModel | float) -> None:
-        """The calibration: ``body_T_eye`` and the reference's clock against the headset's
-        (a :class:`~coloc_fg.clock.ClockModel`, offset and drift, or a constant offset)."""
-        self.body_T_eye = np.asarray(body_T_eye, dtype=float)
-        self.clock = as_clock(clock)
-
-    @property
-    def clock_offset_s(self) -> float:
-        """The clock offset at the clock's epoch [s]."""
-        return self.clock.offset_s
-
-    def add_frame(self, t: float, track_T_eye: FloatArray) -> None:
-        self.buffer.add(t, track_T_eye)
-        p = track_T_eye[:3, 3]
-        if self.last_eye_xyz is not None:
-            self.walked_m += float(np.linalg.norm(p - self.last_eye_xyz))
-        self.last_eye_xyz = p.copy()
-
-    def measure(self, capture_t: float, world_T_body: FloatArray,
-                corners: CornerView | None = None) -> Measurement | None:
-        """The level alignment a measurement implies, as
-        :func:`coloc_fg.alignment.align_origin` computes it (None if the headset pose at the
-        measurement's instant is unknown), with its ``corners`` if it has them."""
-        t = self.clock.to_headset(capture_t)
-        cam = self.buffer.at(t)
-        if cam is None:
-            return None
-        cam_xyz, cam_yaw = cam
-        eye = world_T_body @ self.body_T_eye
-        yaw = geo.heading(eye) - cam_yaw
-        xyz = eye[:3, 3] - geo.rotate_z(yaw, cam_xyz)
-        walked, self.walked_m = self.walked_m, 0.0
-        motion = (None, None) if corners is None else self.buffer.motion_at(t)
-        return Measurement(t, xyz, float(geo.wrap_angle(yaw)), walked, np.asarray(cam_xyz),
-                           corners, *motion)
+# the measurements are the backends' public interface (plugins import them from here)
+__all__ = ["HeadsetBuffer", "LevelFilter", "LevelMeasurements", "Measurement"]
 
 
 class LevelFilter(Backend):
@@ -211,8 +78,35 @@ class LevelFilter(Backend):
         #: mostly together, and the headset's own pose adds its jitter; 1 px weighs them as
         #: they scatter
         corner_sigma_px: float = 1.0
+        #: the robust loss of each corner (``corners``; gtsam_fixed_lag: and of each pose)
+        robust: RobustLoss = RobustLoss.HUBER
+        #: how a marker measurement enters: its ``pose``, or its ``corners`` (a reprojection
+        #: residual each, :mod:`.corner_factors`; with the session's corrections below)
+        factors: Literal["pose", "corners"] = "pose"
+        #: ``corners``: estimate the tilt of ``eye_T_camera`` too, within this of the
+        #: calibration's
+        refine_tilt: bool = True
+        tilt_sigma_deg: float = 0.5
+        #: ``corners``: correct the calibrated clock offset too, within this of it [ms]
+        refine_clock: bool = True
+        clock_sigma_ms: float = 20.0
+        #: ``corners`` of fixed cameras (``room_cameras``): correct each camera's calibrated
+        #: room pose too, within these of it (sigma per axis)
+        refine_cameras: bool = True
+        camera_sigma_m: float = 0.002
+        camera_sigma_deg: float = 0.1
 
         def __post_init__(self) -> None:
+            if self.factors not in ("pose", "corners"):
+                raise ValueError(f"factors must be 'pose' or 'corners', got {self.factors!r}")
+            for name, most in (("tilt_sigma_deg", 10.0), ("clock_sigma_ms", 1000.0),
+                               ("camera_sigma_m", 1.0), ("camera_sigma_deg", 10.0)):
+                if not 0 < getattr(self, name) <= most:
+                    raise ValueError(f"{name} must be in (0, {most:g}], got "
+                                     f"{getattr(self, name)}")
+            if self.factors == "corners" and self.self_calibrate:
+                raise ValueError("factors 'corners' and self_calibrate do not go together: "
+                                 "with corners, refine_tilt corrects the camera's offset")
             if self.pose_noise not in ("learned", "pnp"):
                 raise ValueError(f"pose_noise must be 'learned' or 'pnp', got "
                                  f"{self.pose_noise!r}")
@@ -245,6 +139,15 @@ class LevelFilter(Backend):
         self.jumps: list[float] = []  #: headset times at which a relocalisation was detected
         self.rejected = 0
         self.last_t: float | None = None  #: headset time of the newest measurement used
+        #: the session's corrections of the calibration (``factors: corners``), once the
+        #: backend estimates them: the offset's tilt (``refine_tilt``; (4, 4), in the eye's
+        #: frame), the capture instants' correction [s] (``refine_clock``), and each fixed
+        #: camera's correction of its calibrated pose (``refine_cameras``; by its index:
+        #: ``camera_T_world = correction @ calibrated``)
+        self.tilt: FloatArray | None = None
+        self.dt: float | None = None
+        self.camera_corrections: dict[int, FloatArray] = {}
+        self.corners_added = 0  #: corners the backend used (``factors: corners``)
 
     def reset(self, body_T_eye: FloatArray, clock: ClockModel | float = 0.0) -> None:
         self.measurements.calibrate(body_T_eye, clock)
@@ -278,19 +181,46 @@ class LevelFilter(Backend):
             self.adaptive.restart()  # differences across a relocalisation are no drift
 
     def status(self) -> BackendStatus:
+        """With ``refine_tilt`` and ``refine_clock``, the calibration as corrected (the room
+        cameras' corrections: :attr:`camera_corrections`)."""
         sc = self.self_calibration
+        body_T_eye = self.measurements.body_T_eye
+        if self.tilt is not None:
+            body_T_eye = body_T_eye @ geo.inverse(self.tilt)
+        clock_offset_s = self.measurements.clock_offset_s
+        if self.dt is not None:  # captured dt later on the headset's clock: offset - dt
+            clock_offset_s -= self.dt
         return BackendStatus(
-            self.last_t, tuple(self.jumps), self.rejected, self.measurements.body_T_eye,
-            self.measurements.clock_offset_s, sc.calibrations if sc else 0,
-            tuple(sc.failures) if sc else (), self.noise)
+            self.last_t, tuple(self.jumps), self.rejected, body_T_eye, clock_offset_s,
+            sc.calibrations if sc else 0, tuple(sc.failures) if sc else (), self.noise)
 
     @abstractmethod
     def update(self, m: Measurement) -> None:
         """Fuse one measurement (reject it, or start a new segment at a relocalisation)."""
 
+    @property
+    def corner_factors(self) -> bool:
+        """Do marker measurements enter as their corners (``factors: corners``)?"""
+        return self.params.factors == "corners"
+
     def wants_corners(self) -> bool:
-        """``pose_noise: pnp`` weighs a marker pose by its corners."""
-        return self.params.pose_noise == "pnp"
+        """``factors: corners`` uses them, ``pose_noise: pnp`` weighs a marker pose by them."""
+        return self.corner_factors or self.params.pose_noise == "pnp"
+
+    def gated(self, m: Measurement, world_T_track: FloatArray) -> tuple[FloatArray, float]:
+        """What the gate compares with the estimate ``world_T_track``: the measurement's level
+        alignment, or for fixed cameras' corners the one they put on the cameras as refined
+        (the fused pose rests on them as calibrated, and the difference is no
+        relocalisation; :func:`~.corner_factors.level_alignment` from the estimate)."""
+        if m.corners is None or m.corners.camera_T_world is None or not self.corner_factors:
+            return m.xyz, m.yaw
+        correction = None
+        if self.camera_corrections:
+            correction = np.array([self.camera_corrections.get(int(c), np.eye(4))
+                                   for c in m.corners.camera])
+        tilt = self.tilt if self.tilt is not None else np.eye(4)
+        return level_alignment(world_T_track, tilt, self.dt or 0.0, self.capture(m),
+                               m.corners, correction)
 
     def pnp_covariance(self, m: Measurement) -> FloatArray | None:
         """With ``pose_noise: pnp``, covariance (4, 4) of a marker measurement's level

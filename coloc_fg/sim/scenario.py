@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Literal
@@ -172,13 +173,15 @@ def placed_layout(model: ArucoModel, seed: int) -> MarkerLayout:
 
 def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 0,
              body_T_eye: list[FloatArray] | None = None, user_seeds: list[int] | None = None,
-             workers: int | None = None) -> Scenario:
+             workers: int | None = None, users: Sequence[int] | None = None) -> Scenario:
     """Simulate one run of scenario ``name`` (one of :data:`SCENARIOS`, or ``calibration``).
 
     ``body_T_eye`` fixes the users' mocap offsets (else drawn per user), and ``user_seeds``
     the seeds of the users' eye heights and offsets (else from the run's seed): a calibration
     recording and a session of the same user share them. Users are simulated on ``workers``
-    threads (default: one per core); the result does not depend on it.
+    threads (default: one per core); the result does not depend on it. ``users`` (indices)
+    simulates only those users of the run: each draws from a generator of its own, so they
+    are what the whole run gives them (a scenario's users are independent of one another).
     """
     cfg = cfg or SimConfig()
     if name not in _SEED_INDEX:
@@ -264,10 +267,14 @@ def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 
     # every user draws from a generator of its own, so they can be made in parallel: numpy
     # releases the GIL on large arrays, and the result does not depend on the order
     user_seqs = ss.spawn(n_users + 1)[1:]
-    workers = min(n_users, workers or os.cpu_count() or 1)
+    chosen = range(n_users) if users is None else list(users)
+    if not all(0 <= i < n_users for i in chosen):
+        raise ConfigError(f"users {list(chosen)}: scenario {name!r} has users 0 to "
+                          f"{n_users - 1}")
+    workers = min(len(chosen), workers or os.cpu_count() or 1)
     if workers > 1:
         with ThreadPoolExecutor(workers) as pool:
-            users = list(pool.map(make_user, range(n_users), user_seqs))
+            made = list(pool.map(make_user, chosen, [user_seqs[i] for i in chosen]))
     else:
-        users = [make_user(i, seq) for i, seq in enumerate(user_seqs)]
-    return Scenario(name, run, seed, cfg.rate_hz, users, fist)
+        made = [make_user(i, user_seqs[i]) for i in chosen]
+    return Scenario(name, run, seed, cfg.rate_hz, made, fist)

@@ -16,7 +16,7 @@ from coloc_fg.backends.adaptive import (
     _robust_start,
     fit_noise,
 )
-from coloc_fg.backends.level import LevelMeasurements
+from coloc_fg.backends.measurements import LevelMeasurements
 from coloc_fg.drift import DriftModel, about_the_eye
 
 from .test_contract import _errors, _replay, _sim

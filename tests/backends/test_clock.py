@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from coloc_fg.backends import make_backend
-from coloc_fg.backends.level import LevelMeasurements
+from coloc_fg.backends.measurements import LevelMeasurements
 from coloc_fg.backends.self_calibration import DRIFT_SPAN_S, SelfCalibration
 from coloc_fg.clock import ClockModel
 from coloc_fg.drift import DriftModel

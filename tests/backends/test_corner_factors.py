@@ -3,6 +3,7 @@ backend on corners recovering the alignment, and the calibration's tilt and cloc
 from a simulated headset camera."""
 
 import dataclasses
+import functools
 
 import gtsam
 import numpy as np
@@ -120,12 +121,13 @@ def test_the_factor_whitens_and_weighs_each_corner_on_every_key(loss):
     np.testing.assert_allclose(held.unwhitenedError(values), factor.unwhitenedError(values))
 
 
+@functools.cache  # the users are immutable; each serves several tests
 def _session(noise: bool, seed=0, scenario="multi_user"):
     aruco = ArucoModel(**({} if noise else dict(detection=EXACT, latency_jitter_ms=0.0,
                                                 exposure_ms=0.0)))
     cfg = SimConfig(duration_s=60.0, headset=HeadsetModel(**({} if noise else STILL)),
                     reference="aruco", aruco=aruco)
-    return simulate(scenario, cfg, seed=seed).users[0]
+    return simulate(scenario, cfg, seed=seed, users=[0]).users[0]
 
 
 def _replay(backend, user, body_T_eye, clock_offset_s):
@@ -157,50 +159,74 @@ def _miscalibrated(user, tilt_deg: float):
     return turn @ user.truth.body_T_eye
 
 
-def test_noise_free_corners_recover_the_alignment_and_mend_the_calibration():
+BACKENDS = ["gtsam_fixed_lag", "filterpy_kf"]
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_noise_free_corners_recover_the_alignment_and_mend_the_calibration(name):
     """A still alignment, exact corners: the corners put it within 1 mm (worst; 0.3 mm on
     average) although the calibration is 0.2 degrees and 5 ms off, and mend both, where the
-    poses on the same calibration are off by more than 3 mm on average."""
+    poses on the same calibration are off by more than 3 mm on average (measured: 0.22 mm on
+    average with either backend, 0.92 mm at worst with the graph's, 0.99 with the filter's)."""
     user = _session(noise=False)
-    backend = assert_the_corners_mend(user, _miscalibrated(user, 0.2), 0.0003)
+    backend = assert_the_corners_mend(name, user, _miscalibrated(user, 0.2), 0.0003)
     assert backend.corners_added > 10_000
 
 
-def assert_the_corners_mend(user, body_T_eye, mean_m):
+def assert_the_corners_mend(name, user, body_T_eye, mean_m):
     """The corners on the calibration ``body_T_eye`` and a clock 5 ms off put a still
     alignment within 1 mm (worst) and ``mean_m`` on average, and mend the offset to 0.01
     degrees and the clock to 0.2 ms, where the poses on the same calibration are off by more
-    than 3 mm on average; the backend on the corners."""
-    backend = make_backend("gtsam_fixed_lag", {"factors": "corners"}, DriftModel())
+    than 3 mm on average; the backend ``name`` on the corners."""
+    backend = make_backend(name, {"factors": "corners"}, DriftModel())
     err = _replay(backend, user, body_T_eye, 0.005)
     assert err.max() < 0.001 and err.mean() < mean_m
     s = backend.status()
     mended = geo.inverse(s.body_T_eye) @ user.truth.body_T_eye
     assert np.degrees(geo.rotation_angle(mended)) < 0.01
     assert abs(s.clock_offset_s) < 0.0002
-    poses = _replay(make_backend("gtsam_fixed_lag", {}, DriftModel()), user, body_T_eye, 0.005)
+    poses = _replay(make_backend(name, {}, DriftModel()), user, body_T_eye, 0.005)
     assert poses.mean() > 0.003
     return backend
 
 
-def test_noise_free_corners_with_the_truth_are_exact():
+#: the backends with the corners and the noise held (gtsam_fixed_lag: a state per image)
+EXACT_BACKENDS = [("gtsam_fixed_lag", {"keyframe_s": 0.005}), ("filterpy_kf", {})]
+
+
+@pytest.mark.parametrize("name, params", EXACT_BACKENDS)
+def test_noise_free_corners_with_the_truth_are_exact(name, params):
     user = _session(noise=False)
-    backend = make_backend("gtsam_fixed_lag", {"factors": "corners", "keyframe_s": 0.005,
-                                               "adaptive": False}, DriftModel())
+    backend = make_backend(name, {"factors": "corners", "adaptive": False, **params},
+                           DriftModel())
     assert _replay(backend, user, user.truth.body_T_eye, 0.0).max() < 2e-5
 
 
+@pytest.mark.parametrize("name", BACKENDS)
 @pytest.mark.parametrize("seed", range(2))
-def test_noisy_corners_are_as_close_as_poses(seed):
+def test_noisy_corners_are_as_close_as_poses(name, seed):
     """Detector noise, SLAM drift and jitter, the true calibration: the corners' mean and
-    95th-percentile errors within 10 % of the poses' (or below them)."""
+    95th-percentile errors within 10 % of the poses' (or below them), with either backend
+    (measured, corners over poses: the graph 0.90-0.92 and 0.92-0.95, the filter 0.74-0.90
+    and 0.69-0.87)."""
     user = _session(noise=True, seed=seed)
-    errors = [_replay(make_backend("gtsam_fixed_lag", params, None), user,
+    errors = [_replay(make_backend(name, params, None), user,
                       user.truth.body_T_eye, 0.0)
               for params in ({}, {"factors": "corners", "corner_sigma_px": 1.0})]
     poses, corners = errors
     assert corners.mean() < 1.1 * poses.mean()
     assert np.percentile(corners, 95) < 1.1 * np.percentile(poses, 95)
+
+
+@functools.cache  # the users are immutable; each serves both backends
+def _pixels_only(setup: str, seed: int):
+    """A still headset without jitter, the detector's noise only (the room cameras exactly
+    calibrated)."""
+    exact = RoomCameras(pose_error_m=0.0, pose_error_deg=0.0)
+    cfg = SimConfig(duration_s=60.0, headset=HeadsetModel(**STILL), reference="aruco",
+                    aruco=ArucoModel(setup=setup, latency_jitter_ms=0.0, exposure_ms=0.0,
+                                     room=exact))
+    return simulate("multi_user", cfg, seed=seed, users=[0]).users[0]
 
 
 @pytest.mark.parametrize("setup, least", [("headset_camera", 1.5), ("room_cameras", 1.1)])
@@ -214,11 +240,7 @@ def test_poses_weighed_by_their_pnp_covariance_win_where_only_the_pixels_are_noi
     weighed alike (the learned noise), mean and 95th percentile (measured: 2.4-4.4x with the
     headset camera, 1.2-1.7x with the room cameras). On the paper's protocol it is not
     better (``configs/sweeps/pose_noise.yaml``, the README)."""
-    exact = RoomCameras(pose_error_m=0.0, pose_error_deg=0.0)
-    cfg = SimConfig(duration_s=60.0, headset=HeadsetModel(**STILL), reference="aruco",
-                    aruco=ArucoModel(setup=setup, latency_jitter_ms=0.0, exposure_ms=0.0,
-                                     room=exact))
-    user = simulate("multi_user", cfg, seed=seed).users[0]
+    user = _pixels_only(setup, seed)
     learned, pnp = (_replay(make_backend(backend, params, None), user, user.truth.body_T_eye,
                             0.0) for params in ({}, {"pose_noise": "pnp"}))
     assert least * pnp.mean() < learned.mean()
@@ -240,11 +262,12 @@ def test_a_gap_longer_than_the_lag_keeps_the_session_states():
     assert np.percentile(err, 95) < 0.01
 
 
-def test_mocap_measurements_still_enter_as_poses():
+@pytest.mark.parametrize("name", BACKENDS)
+def test_mocap_measurements_still_enter_as_poses(name):
     cfg = SimConfig(duration_s=20.0)
     user = simulate("patrol", cfg, seed=0).users[0]
     assert user.reference.samples(user.truth.body_T_eye).corners is None
-    backend = make_backend("gtsam_fixed_lag", {"factors": "corners"}, None)
+    backend = make_backend(name, {"factors": "corners"}, None)
     assert np.percentile(_replay(backend, user, user.truth.body_T_eye, 0.0), 95) < 0.005
     assert backend.corners_added == 0
 
@@ -259,6 +282,7 @@ def test_mocap_measurements_still_enter_as_poses():
     ({"camera_sigma_deg": 11.0}, "camera_sigma_deg"),
     ({"factors": "corners", "self_calibrate": True}, "do not go together"),
 ])
-def test_bad_corner_settings_are_refused(params, message):
+@pytest.mark.parametrize("name", BACKENDS)
+def test_bad_corner_settings_are_refused(name, params, message):
     with pytest.raises(ConfigError, match=message):
-        make_backend("gtsam_fixed_lag", params)
+        make_backend(name, params)

@@ -24,7 +24,15 @@ from coloc_fg.sim.camera import ArucoModel
 from coloc_fg.sim.room_cameras import RoomCameras
 from coloc_fg.sim.scenario import room_rig
 
-from .test_corner_factors import EXACT, STILL, _numerical, _replay, assert_the_corners_mend
+from .test_corner_factors import (
+    BACKENDS,
+    EXACT,
+    EXACT_BACKENDS,
+    STILL,
+    _numerical,
+    _replay,
+    assert_the_corners_mend,
+)
 
 
 def _looking_at(position, target):
@@ -128,7 +136,7 @@ def _session(noise: bool, seed=0, scenario="multi_user"):
         detection=EXACT, latency_jitter_ms=0.0, exposure_ms=0.0, room=exact)))
     cfg = SimConfig(duration_s=60.0, headset=HeadsetModel(**({} if noise else STILL)),
                     reference="aruco", aruco=aruco)
-    return simulate(scenario, cfg, seed=seed).users[0]
+    return simulate(scenario, cfg, seed=seed, users=[0]).users[0]
 
 
 def test_the_stream_keeps_each_corner_with_the_camera_that_saw_it():
@@ -151,53 +159,65 @@ def test_the_stream_keeps_each_corner_with_the_camera_that_saw_it():
     assert all(corners.view(k) is None for k in np.flatnonzero(~ref.measured))
 
 
-def test_noise_free_corners_with_the_truth_are_exact():
+@pytest.mark.parametrize("name, params", EXACT_BACKENDS)
+def test_noise_free_corners_with_the_truth_are_exact(name, params):
     user = _session(noise=False)
-    backend = make_backend("gtsam_fixed_lag", {"factors": "corners", "keyframe_s": 0.005,
-                                               "adaptive": False}, DriftModel())
+    backend = make_backend(name, {"factors": "corners", "adaptive": False, **params},
+                           DriftModel())
     assert _replay(backend, user, user.truth.body_T_eye, 0.0).max() < 2e-5
     assert backend.corners_added > 10_000
 
 
-def test_noise_free_corners_recover_the_alignment_and_mend_the_calibration():
+@pytest.mark.parametrize("name", BACKENDS)
+def test_noise_free_corners_recover_the_alignment_and_mend_the_calibration(name):
     """A still alignment, exact corners: with the cube's offset turned 0.5 degrees about the
     eye (in roll and pitch, what the tilt corrects) and the clock 5 ms off, the corners put
     the alignment within 1 mm (worst; 0.1 mm on average) and mend both, where the poses on
     the same calibration are off by more than 3 mm on average."""
     user = _session(noise=False)
     turn = geo.exp(np.radians([0.3, 0.4, 0.0]).tolist() + [0.0, 0.0, 0.0])
-    assert_the_corners_mend(user, user.truth.body_T_eye @ turn, 0.0001)
+    assert_the_corners_mend(name, user, user.truth.body_T_eye @ turn, 0.0001)
 
 
+@pytest.mark.parametrize("name", BACKENDS)
 @pytest.mark.parametrize("seed", range(2))
-def test_noisy_corners_are_closer_than_the_poses(seed):
+def test_noisy_corners_are_closer_than_the_poses(name, seed):
     """Detector noise, the cameras' calibration error (1 mm / 0.05 degrees), SLAM drift and
     jitter, the true offset: the corners, the cameras refined, at least 1.5x closer than the
-    poses, mean and 95th percentile (measured: 2.6-3.9x, 2.1-4.6x)."""
+    poses, mean and 95th percentile (measured: the graph 2.6-3.9x and 2.1-4.6x, the filter
+    3.1-4.0x and 2.4-4.8x)."""
     user = _session(noise=True, seed=seed)
-    poses, corners = (_replay(make_backend("gtsam_fixed_lag", params, None), user,
+    poses, corners = (_replay(make_backend(name, params, None), user,
                               user.truth.body_T_eye, 0.0)
                       for params in ({}, {"factors": "corners", "corner_sigma_px": 1.0}))
     assert 1.5 * corners.mean() < poses.mean()
     assert 1.5 * np.percentile(corners, 95) < np.percentile(poses, 95)
 
 
-def test_the_corners_mend_the_cameras_calibration():
-    """Exact corners, a still headset, the cameras' room poses calibrated 2 mm / 0.1 degrees
-    off (sigma per axis): refining the cameras (``refine_cameras``, the default) puts the
-    alignment at least 3x closer than the corners on the cameras as calibrated (measured:
-    2.2 vs 14.2 mm on average) and takes the cameras' rotation errors down by at least half
-    on average (measured: 0.16 to 0.02 degrees)."""
+@functools.cache  # the user is immutable; it serves both backends
+def _cameras_off():
+    """Exact corners, a still headset, the cameras 2 mm / 0.1 degrees off; the user and the
+    rig (the cameras' true and calibrated poses)."""
     off = RoomCameras(pose_error_m=0.002, pose_error_deg=0.1)
     aruco = ArucoModel(setup="room_cameras", detection=EXACT, latency_jitter_ms=0.0,
                        exposure_ms=0.0, room=off)
     cfg = SimConfig(duration_s=60.0, headset=HeadsetModel(**STILL), reference="aruco",
                     aruco=aruco)
-    user = simulate("multi_user", cfg, seed=0).users[0]
-    rig = room_rig(aruco, 0)
-    refined = make_backend("gtsam_fixed_lag", {"factors": "corners"}, DriftModel())
-    as_calibrated = make_backend("gtsam_fixed_lag", {"factors": "corners",
-                                                     "refine_cameras": False}, DriftModel())
+    return simulate("multi_user", cfg, seed=0, users=[0]).users[0], room_rig(aruco, 0)
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_the_corners_mend_the_cameras_calibration(name):
+    """Exact corners, a still headset, the cameras' room poses calibrated 2 mm / 0.1 degrees
+    off (sigma per axis): refining the cameras (``refine_cameras``, the default) puts the
+    alignment at least 3x closer than the corners on the cameras as calibrated (measured:
+    2.2 vs 14.2 mm on average with the graph, 2.1 vs 14.5 with the filter) and takes the
+    cameras' rotation errors down by at least half on average (measured: 0.16 to 0.02
+    degrees with either)."""
+    user, rig = _cameras_off()
+    refined = make_backend(name, {"factors": "corners"}, DriftModel())
+    as_calibrated = make_backend(name, {"factors": "corners", "refine_cameras": False},
+                                 DriftModel())
     err, held = (_replay(b, user, user.truth.body_T_eye, 0.0)
                  for b in (refined, as_calibrated))
     assert 3 * err.mean() < held.mean() and err.max() < held.max()
@@ -229,17 +249,24 @@ def test_the_corners_level_alignment_is_where_they_were_seen():
     assert abs(geo.wrap_angle(yaw - geo.heading(world_T_track))) < np.radians(1e-6)
 
 
-def test_the_corners_are_gated_on_the_cameras_as_refined():
-    """The cameras 3 mm / 0.15 degrees off: the fused pose rests on them as calibrated, the
-    refined corners on them as refined. Gated by the corners' own level alignment, the
-    corners reject fewer measurements than the poses' gate does on the same session (measured:
-    57 against 93; gated by the fused pose, 179, and 68 false relocalisations in a 115 s
-    multi-user run of configs/aruco_room_cameras.yaml)."""
+@functools.cache  # the user is immutable; it serves both backends
+def _gate_session():
     off = RoomCameras(pose_error_m=0.003, pose_error_deg=0.15)
     cfg = SimConfig(duration_s=60.0, reference="aruco",
                     aruco=ArucoModel(setup="room_cameras", room=off))
-    user = simulate("multi_user", cfg, seed=0).users[0]
-    poses, corners = (make_backend("gtsam_fixed_lag", params, None)
+    return simulate("multi_user", cfg, seed=0, users=[0]).users[0]
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_the_corners_are_gated_on_the_cameras_as_refined(name):
+    """The cameras 3 mm / 0.15 degrees off: the fused pose rests on them as calibrated, the
+    refined corners on them as refined. Gated by the corners' own level alignment, the
+    corners reject fewer measurements than the poses' gate does on the same session (measured:
+    57 against 93 with the graph, 57 against 152 with the filter; the graph's corners gated by
+    the fused pose, 179, and 68 false relocalisations in a 115 s multi-user run of
+    configs/aruco_room_cameras.yaml)."""
+    user = _gate_session()
+    poses, corners = (make_backend(name, params, None)
                       for params in ({}, {"factors": "corners"}))
     for backend in (poses, corners):
         _replay(backend, user, user.truth.body_T_eye, 0.0)

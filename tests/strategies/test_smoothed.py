@@ -7,7 +7,7 @@ import pytest
 
 from coloc_fg.backends import Backend, BackendStatus
 from coloc_fg.backends.adaptive import NoiseEstimate
-from coloc_fg.backends.level import LevelMeasurements
+from coloc_fg.backends.measurements import LevelMeasurements
 from coloc_fg.drift import DriftModel
 from coloc_fg.errors import ConfigError
 from coloc_fg.metrics import correction_steps

@@ -4,7 +4,7 @@ from coloc-fg's helper that pairs each measurement with the headset pose at its 
 from dataclasses import dataclass
 
 from coloc_fg.backends import Backend, BackendStatus
-from coloc_fg.backends.level import LevelMeasurements
+from coloc_fg.backends.measurements import LevelMeasurements
 from coloc_fg.geometry import pose_from_xyz_yaw
 
 
