@@ -268,7 +268,7 @@ def simulate(name: str, cfg: SimConfig | None = None, seed: int = 0, run: int = 
     # releases the GIL on large arrays, and the result does not depend on the order
     user_seqs = ss.spawn(n_users + 1)[1:]
     chosen = range(n_users) if users is None else list(users)
-    if not all(0 <= i < n_users for i in chosen):
+    if not chosen or not all(0 <= i < n_users for i in chosen):
         raise ConfigError(f"users {list(chosen)}: scenario {name!r} has users 0 to "
                           f"{n_users - 1}")
     workers = min(len(chosen), workers or os.cpu_count() or 1)

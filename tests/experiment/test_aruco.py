@@ -22,7 +22,7 @@ def test_the_config_is_the_paper_protocol_with_markers():
     assert [s.name for s in cfg.scenarios] == ["line", "patrol", "circle", "multi_user"]
     assert [s.column for s in cfg.strategies] == ["one_time", "continuous", "threshold",
                                                   "smoothed", "smoothed_kf",
-                                                  "smoothed_corners"]
+                                                  "smoothed_corners", "smoothed_kf_corners"]
     assert load_config(ROOT / "configs" / "aruco.yaml",
                        ["aruco.mode=rendered"]).aruco.mode == "rendered"
 
@@ -106,16 +106,19 @@ def test_every_strategy_runs_on_markers_and_smoothed_leads(result):
     assert_smoothed_leads(result)
 
 
-def test_the_corners_keep_the_users_as_close_as_the_poses(result):
-    """smoothed_corners (the corners in the graph) within 1.5 cm without a visible jump, and
-    within 20 % of smoothed (the poses) on SMALL's runs."""
+@pytest.mark.parametrize("corners, poses", [("smoothed_corners", "smoothed"),
+                                            ("smoothed_kf_corners", "smoothed_kf")])
+def test_the_corners_keep_the_users_as_close_as_the_poses(result, corners, poses):
+    """The corners (in the graph: smoothed_corners; in the Kalman filter:
+    smoothed_kf_corners) within 1.5 cm without a visible jump, and within 20 % of the same
+    backend on the poses on SMALL's runs."""
     rows = {(r.scenario, r.user, r.strategy, r.metric): r.value for r in result.rows}
     for scenario, user in (("patrol", "user1"), ("multi_user", "user1"),
                            ("multi_user", "user2")):
-        corners = rows[(scenario, user, "smoothed_corners", "ate_rmse")]
-        assert rows[(scenario, user, "smoothed_corners", "jumps")] == 0
-        assert corners < 0.015
-        assert corners < 1.2 * rows[(scenario, user, "smoothed", "ate_rmse")]
+        error = rows[(scenario, user, corners, "ate_rmse")]
+        assert rows[(scenario, user, corners, "jumps")] == 0
+        assert error < 0.015
+        assert error < 1.2 * rows[(scenario, user, poses, "ate_rmse")]
 
 
 # the paper's calibration of this run misses by 20.1 mm and says so (the README's text)

@@ -20,7 +20,7 @@ def test_the_config_is_the_paper_protocol_with_room_cameras():
     assert [s.name for s in cfg.scenarios] == ["line", "patrol", "circle", "multi_user"]
     assert [s.column for s in cfg.strategies] == ["one_time", "continuous", "threshold",
                                                   "smoothed", "smoothed_kf", "smoothed_corners",
-                                                  "smoothed_corners_held"]
+                                                  "smoothed_corners_held", "smoothed_kf_corners"]
     assert load_config(CONFIG, ["aruco.mode=rendered"]).aruco.mode == "rendered"
 
 
@@ -52,3 +52,7 @@ def test_every_strategy_runs_and_smoothed_leads():
         assert rows[(scenario, user, "smoothed_corners", "jumps")] == 0
         assert corners < rows[(scenario, user, "smoothed", "ate_rmse")]
         assert corners < rows[(scenario, user, "smoothed_corners_held", "ate_rmse")]
+        # and so in the Kalman filter
+        assert rows[(scenario, user, "smoothed_kf_corners", "jumps")] == 0
+        assert rows[(scenario, user, "smoothed_kf_corners", "ate_rmse")] < \
+            rows[(scenario, user, "smoothed_kf", "ate_rmse")]

@@ -36,6 +36,7 @@ def test_one_user_of_a_run_is_what_the_whole_run_gives_it():
     np.testing.assert_array_equal(alone.fistbump_stamps, whole.fistbump_stamps)
 
 
-def test_a_user_the_run_does_not_have_is_refused():
+@pytest.mark.parametrize("users", [[3], [-1], []])
+def test_a_user_the_run_does_not_have_is_refused(users):
     with pytest.raises(ConfigError, match="has users 0 to 2"):
-        simulate("multi_user", SimConfig(n_users=3, cycles=1), seed=5, users=[3])
+        simulate("multi_user", SimConfig(n_users=3, cycles=1), seed=5, users=users)
