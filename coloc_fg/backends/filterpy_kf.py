@@ -37,7 +37,7 @@ from .level import LevelFilter, Measurement
 
 #: the sigma of a restarted alignment's position [m] and yaw [rad] when its corners, not its
 #: pose, are the measurement: the corners alone place it
-_FREE = 1.0
+_RESTART_SIGMA = 1.0
 
 
 class FilterpyKf(LevelFilter):
@@ -79,7 +79,7 @@ class FilterpyKf(LevelFilter):
         kf.P[:4, :] = 0.0
         kf.P[:, :4] = 0.0
         if self._with_corners(m):
-            kf.P[:4, :4] = _FREE**2 * np.eye(4)
+            kf.P[:4, :4] = _RESTART_SIGMA**2 * np.eye(4)
             self._update_corners(m)
         else:
             kf.P[:4, :4] = self.measurement_covariance(m)
@@ -136,8 +136,7 @@ class FilterpyKf(LevelFilter):
             for c in map(int, np.unique(m.corners.camera)):
                 if c not in self.camera_at:
                     self.camera_corrections[c] = np.eye(4)
-                    self.camera_at[c] = self._grow(np.r_[[np.radians(p.camera_sigma_deg)] * 3,
-                                                         [p.camera_sigma_m] * 3])
+                    self.camera_at[c] = self._grow(p.camera_sigmas)
 
     def _update_corners(self, m: Measurement) -> None:
         """The extended Kalman filter's update with the measurement's corners (module
@@ -146,13 +145,9 @@ class FilterpyKf(LevelFilter):
         kf, p, corners = self.kf, self.params, m.corners
         x = kf.x[:, 0]
         world_T_track = geo.pose_from_xyz_yaw(x[:3], x[3])
-        correction = None
-        if self.camera_corrections and corners.camera is not None:
-            correction = np.array([self.camera_corrections.get(int(c), np.eye(4))
-                                   for c in corners.camera])
-        r, d_x, d_tilt, d_dt, d_cam = misses(
-            world_T_track, self.tilt if self.tilt is not None else np.eye(4), self.dt or 0.0,
-            self.capture(m), corners, correction)
+        tilt, dt, correction = self.corrections(corners)
+        r, d_x, d_tilt, d_dt, d_cam = misses(world_T_track, tilt, dt, self.capture(m), corners,
+                                             correction)
         H = np.zeros((*r.shape, kf.dim_x))
         # x, y, z move the alignment in the world (gtsam's tangent: in its own frame); the
         # yaw turns it about its own z, the world's

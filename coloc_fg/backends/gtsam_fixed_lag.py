@@ -266,10 +266,9 @@ class GtsamFixedLag(LevelFilter):
             if c not in self.camera_corrections:
                 self.camera_corrections[c] = np.eye(4)
                 self.pending_values.insert(self._camera_key(c), self.g.Pose3())
-                sigmas = np.r_[[np.radians(p.camera_sigma_deg)] * 3, [p.camera_sigma_m] * 3]
                 self.pending.add(self.g.PriorFactorPose3(
                     self._camera_key(c), self.g.Pose3(),
-                    self.g.noiseModel.Diagonal.Sigmas(sigmas)))
+                    self.g.noiseModel.Diagonal.Sigmas(p.camera_sigmas)))
             out[c] = Unknown(self._camera_key(c))
         return out
 

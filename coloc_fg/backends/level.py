@@ -96,6 +96,11 @@ class LevelFilter(Backend):
         camera_sigma_m: float = 0.002
         camera_sigma_deg: float = 0.1
 
+        @property
+        def camera_sigmas(self) -> FloatArray:
+            """The sigmas (6,) of a camera's correction: rotation [rad], position [m]."""
+            return np.r_[[np.radians(self.camera_sigma_deg)] * 3, [self.camera_sigma_m] * 3]
+
         def __post_init__(self) -> None:
             if self.factors not in ("pose", "corners"):
                 raise ValueError(f"factors must be 'pose' or 'corners', got {self.factors!r}")
@@ -214,13 +219,20 @@ class LevelFilter(Backend):
         relocalisation; :func:`~.corner_factors.level_alignment` from the estimate)."""
         if m.corners is None or m.corners.camera_T_world is None or not self.corner_factors:
             return m.xyz, m.yaw
+        tilt, dt, correction = self.corrections(m.corners)
+        return level_alignment(world_T_track, tilt, dt, self.capture(m), m.corners, correction)
+
+    def corrections(self, corners: CornerView
+                    ) -> tuple[FloatArray, float, FloatArray | None]:
+        """The session's corrections as a corner model takes them for these corners: the
+        tilt (the identity before it is estimated), the capture instants' correction (zero),
+        and each corner's camera's correction (K, 4, 4; None without refined cameras)."""
         correction = None
-        if self.camera_corrections:
+        if self.camera_corrections and corners.camera is not None:
             correction = np.array([self.camera_corrections.get(int(c), np.eye(4))
-                                   for c in m.corners.camera])
-        tilt = self.tilt if self.tilt is not None else np.eye(4)
-        return level_alignment(world_T_track, tilt, self.dt or 0.0, self.capture(m),
-                               m.corners, correction)
+                                   for c in corners.camera])
+        return (self.tilt if self.tilt is not None else np.eye(4), self.dt or 0.0,
+                correction)
 
     def pnp_covariance(self, m: Measurement) -> FloatArray | None:
         """With ``pose_noise: pnp``, covariance (4, 4) of a marker measurement's level
