@@ -1,15 +1,19 @@
 """What markers cost: rendered frames per second per core at 1280x960 with OpenCV's detector
 (goal: at least 50), the fast mode's speed-up over it (goal: at least 100x), and a run of
 configs/aruco.yaml in the fast mode against the same run on mocap (goal: at most 2x); with
-each mode, how far its poses are off the truth (median and worst); and what each strategy
-adds to the run on markers (the run with that strategy alone, the same simulation).
+each mode, how far its poses are off the truth (median and worst); the detection stage alone
+in each mode (rendering and OpenCV's detector, or the model of it) against the rest of a
+frame, the same in both (PnP, its covariance, the stream); and what each strategy adds to the
+run on markers (the run with that strategy alone, the same simulation).
 
     python benchmarks/aruco.py [--json] [--scenario patrol] [--seconds 60] [--config FILE]
 
 ``--config configs/aruco_room_cameras.yaml`` measures the outside-in setup: a frame is then
 one image of each room camera. One thread (OpenCV's too) measures frames per core. The run
 ratio uses one scenario of the config, seed 0, no calibration comparison or figures, on one
-process, so the two runs differ by the reference only. Timings on these shared machines are
+process, so the two runs differ by the reference only. The detection stage is timed on the
+headset camera's images of the rendered run (``configs/aruco.yaml``'s setup; with room
+cameras it is not measured apart). Timings on these shared machines are
 noisy: compare figures from one run.
 """
 
@@ -28,6 +32,8 @@ from coloc_fg.config import load_config
 from coloc_fg.experiment import run_experiment
 from coloc_fg.experiment.cell import sim_config
 from coloc_fg.sim import simulate
+from coloc_fg.sim.detection_model import image_motion
+from coloc_fg.sim.detector import SimDetector
 
 CONFIG = Path(__file__).resolve().parents[1] / "configs" / "aruco.yaml"
 
@@ -45,6 +51,27 @@ def _pose_errors_mm(user) -> np.ndarray:
     truth = user.truth.world_T_eye.interpolate(ref.capture_stamps[m]).poses \
         @ geo.inverse(user.truth.body_T_eye)
     return 1000 * np.linalg.norm(ref.world_T_body[m][:, :3, 3] - truth[:, :3, 3], axis=1)
+
+
+def _detection_stage_s(aruco, user) -> dict[str, float]:
+    """Seconds per image of each mode's detector alone on the user's headset camera images
+    (the true camera poses at the reference's captures, blurred over the exposure)."""
+    camera, layout = aruco.camera(), aruco.layout.build()
+    eye_T_camera = geo.inverse(user.truth.body_T_eye)
+    truth = user.truth.world_T_eye
+    capture = user.reference.capture_stamps
+    half = aruco.exposure_ms / 2000.0
+    camera_T_world = [geo.inverse(truth.interpolate(np.clip(t, truth.stamps[0], truth.stamps[-1]))
+                                  .poses @ eye_T_camera)
+                      for t in (capture, capture - half, capture + half)]
+    motion = image_motion(camera, layout, camera_T_world[1], camera_T_world[2])
+    seconds = {}
+    for mode in ("rendered", "fast"):
+        detector = SimDetector(mode, camera, layout, aruco.detection, aruco.pixel_noise)
+        rng = np.random.default_rng(0)
+        seconds[mode] = _time(lambda d=detector, r=rng: d.detect_frames(
+            camera_T_world[0], motion, r, r.spawn(len(capture)))) / len(capture)
+    return seconds
 
 
 def main() -> None:
@@ -72,12 +99,22 @@ def main() -> None:
         seconds = _time(make)
         ref = sc.users[0].reference
         err = _pose_errors_mm(sc.users[0])
+        if mode == "rendered" and cfg.aruco.setup == "headset_camera":
+            stage = _detection_stage_s(cfg.aruco, sc.users[0])
         figures[mode] = {"frames": len(ref), "seconds": seconds,
                          "frames_per_s": len(ref) / seconds,
                          "posed": float(np.mean(ref.measured)),
                          "error_median_mm": float(np.median(err)),
                          "error_max_mm": float(err.max())}
     speedup = figures["fast"]["frames_per_s"] / figures["rendered"]["frames_per_s"]
+    if cfg.aruco.setup == "headset_camera":
+        shared_s = figures["fast"]["seconds"] / figures["fast"]["frames"] - stage["fast"]
+        detection = {"detection_rendered_ms": 1000 * stage["rendered"],
+                     "detection_fast_ms": 1000 * stage["fast"],
+                     "detection_speedup": stage["rendered"] / stage["fast"],
+                     "rest_of_frame_ms": 1000 * shared_s}
+    else:
+        detection = {}
     cv2.setNumThreads(-1)
     runs = {}
     for reference in ("mocap", "aruco"):
@@ -92,7 +129,7 @@ def main() -> None:
            "run_ratio": runs["aruco"] / runs["mocap"],
            **{f"{mode}_error_{k}_mm": figures[mode][f"error_{k}_mm"]
               for mode in figures for k in ("median", "max")},
-           **{f"run_aruco_{column}_alone_s": t for column, t in alone.items()}}
+           **detection, **{f"run_aruco_{column}_alone_s": t for column, t in alone.items()}}
     aruco = load_config(args.config).aruco
     setup = aruco.setup
     images = len(aruco.room.positions(aruco.layout.side_m)) if setup == "room_cameras" else 1
@@ -104,6 +141,11 @@ def main() -> None:
           f"frames/s on one core (goal >= 50), a pose from {figures['rendered']['posed']:.0%}")
     print(f"fast: {out['fast_frames_per_s_per_core']:.0f} frames/s, {speedup:.0f}x the rendered "
           f"mode (goal >= 100x), a pose from {figures['fast']['posed']:.0%}")
+    if detection:
+        print(f"the detection stage alone: rendered {detection['detection_rendered_ms']:.2f} "
+              f"ms per image, fast {detection['detection_fast_ms']:.3f} ms: "
+              f"{detection['detection_speedup']:.0f}x; the rest of a frame, the same in both "
+              f"modes: {detection['rest_of_frame_ms']:.2f} ms")
     for mode in figures:
         print(f"{mode}: the poses are off the truth by {figures[mode]['error_median_mm']:.2f} "
               f"mm (median), {figures[mode]['error_max_mm']:.1f} mm at worst")

@@ -40,7 +40,7 @@ from scipy.spatial.transform import Rotation
 
 from .. import geometry as geo
 from ..aruco.camera import Camera
-from ..aruco.detect import DetectionLog, Detections, detect_markers, make_detector
+from ..aruco.detect import DetectionLog, Detections
 from ..aruco.markers import MarkerLayout, placed, room_layout
 from ..aruco.pose import PoseLimits
 from ..aruco.stream import MarkerStream, marker_stream
@@ -48,8 +48,8 @@ from ..clock import ClockModel
 from ..corners import Corners
 from ..errors import ConfigError
 from .capture import arrival_times, capture_times
-from .detection_model import DetectionModel, FastDetector, image_motion
-from .render import Lighting, MarkerRenderer
+from .detection_model import DetectionModel, image_motion
+from .detector import MODES, Mode, SimDetector
 from .room_cameras import CameraRig, MarkerCube, RoomCameras, RoomObserver
 
 FloatArray = geo.FloatArray
@@ -108,7 +108,7 @@ class ArucoModel:
     """
 
     setup: Setup = "headset_camera"
-    mode: Literal["fast", "rendered"] = "fast"
+    mode: Mode = "fast"
     rate_hz: float = 30.0
     width: int = 1280
     height: int = 960
@@ -132,9 +132,9 @@ class ArucoModel:
     cube: MarkerCube = field(default_factory=MarkerCube)  #: room_cameras: on each headset
 
     def __post_init__(self) -> None:
-        if self.setup not in SETUPS or self.mode not in ("fast", "rendered"):
+        if self.setup not in SETUPS or self.mode not in MODES:
             raise ConfigError(f"ArucoModel: setup must be one of {', '.join(SETUPS)} and mode "
-                              f"'fast' or 'rendered', got {self.setup!r}, {self.mode!r}")
+                              f"one of {', '.join(MODES)}, got {self.setup!r}, {self.mode!r}")
         if not 1.0 <= self.rate_hz <= 240.0:
             raise ConfigError(f"ArucoModel.rate_hz must be in [1, 240], got {self.rate_hz}")
         if not (64 <= self.width <= 8192 and 64 <= self.height <= 8192):
@@ -185,21 +185,17 @@ class _HeadsetObserver:
 
     def __init__(self, model: ArucoModel, camera: Camera, layout: MarkerLayout,
                  world_T_camera: FloatArray, start: FloatArray, end: FloatArray):
-        self.camera, self.layout, self.mode = camera, layout, model.mode
+        self.camera, self.layout = camera, layout
         self.camera_T_world = geo.inverse(world_T_camera)
         self.start, self.end = geo.inverse(start), geo.inverse(end)
-        if model.mode == "rendered":
-            self.renderer = MarkerRenderer(camera, layout, Lighting(pixel_noise=model.pixel_noise))
-            self.detector = make_detector(layout.dictionary)
-        else:
-            self.fast = FastDetector(camera, layout, model.detection)
+        self.detector = SimDetector(model.mode, camera, layout, model.detection,
+                                    model.pixel_noise)
 
-    def observe(self, i: int, rng: np.random.Generator) -> Detections:
-        motion = image_motion(self.camera, self.layout, self.start[i], self.end[i])
-        if self.mode == "rendered":
-            return detect_markers(self.renderer.render(self.camera_T_world[i], motion, rng),
-                                  self.detector)
-        return self.fast.detect(self.camera_T_world[i], motion, rng)
+    def observe(self, rng: np.random.Generator,
+                frame_rngs: list[np.random.Generator] | None) -> list[Detections]:
+        """What the detector finds in each image (:meth:`SimDetector.detect_frames`)."""
+        motion = image_motion(self.camera, self.layout, self.start, self.end)
+        return self.detector.detect_frames(self.camera_T_world, motion, rng, frame_rngs)
 
 
 def simulate_aruco(
@@ -236,8 +232,7 @@ def simulate_aruco(
     if model.setup == "headset_camera":
         layout = layout if layout is not None else model.layout.build()
         observer = _HeadsetObserver(model, camera, layout, *poses_at)
-        found = [observer.observe(i, rng if frame_rngs is None else frame_rngs[i])
-                 for i in range(n)]
+        found = observer.observe(rng, frame_rngs)
         arrival = arrival_times(capture, model.latency_ms, model.latency_jitter_ms, rng)
         return marker_stream(body, camera_clock, arrival, DetectionLog.from_images(found),
                              known if known is not None else layout, camera,
@@ -251,8 +246,7 @@ def simulate_aruco(
     rms = np.full(n, np.nan)
     sigma = np.full(n, np.inf)
     views = []
-    for i in range(n):
-        seen = room.observe(i, capture[i], rng if frame_rngs is None else frame_rngs[i])
+    for i, seen in enumerate(room.observe(capture, rng, frame_rngs)):
         markers[i], ambiguous[i], rms[i] = seen.markers, seen.ambiguous, seen.reprojection_px
         sigma[i] = seen.position_sigma_m
         if seen.world_T_body is not None:

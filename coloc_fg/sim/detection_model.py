@@ -109,33 +109,44 @@ class Projected:
     inside: np.ndarray  #: (K,) every corner inside the image (3 px from its border)
 
 
-def project_layout(camera: Camera, layout: MarkerLayout, camera_T_world: FloatArray
-                   ) -> Projected:
-    """The layout's markers that face the camera and lie in front of it, projected."""
+def _project_frames(camera: Camera, layout: MarkerLayout, camera_T_world: FloatArray
+                    ) -> tuple[np.ndarray, Projected]:
+    """The layout's markers that face each camera pose (N, 4, 4) and lie in front of it:
+    ``(frame, projected)``, ``frame`` (K,) each one's pose and ``projected`` them all, frame
+    after frame (the markers of one frame in the layout's order)."""
     corners = layout.world_corners()
-    pts = geo.transform_points(camera_T_world, corners)
-    to_camera = geo.inverse(camera_T_world)[:3, 3] - layout.world_T_marker[:, :3, 3]
-    cos = np.einsum("ij,ij->i", to_camera, layout.world_T_marker[:, :3, 2]) \
-        / np.linalg.norm(to_camera, axis=1)
-    rows = np.flatnonzero(np.all(pts[..., 2] > 0.05, axis=1) & (cos > 0.05))
-    px = camera.project(pts[rows]) if len(rows) else np.zeros((0, 4, 2))
+    normals = layout.world_T_marker[:, :3, 2]
+    pts = geo.transform_points(camera_T_world[:, None, None], corners[None])  # (N, M, 4, 3)
+    to_camera = geo.inverse(camera_T_world)[:, None, :3, 3] - layout.world_T_marker[:, :3, 3]
+    cos = np.einsum("nmj,mj->nm", to_camera, normals) / np.linalg.norm(to_camera, axis=2)
+    frame, rows = np.nonzero(np.all(pts[..., 2] > 0.05, axis=2) & (cos > 0.05))
+    px = camera.project(pts[frame, rows]) if len(rows) else np.zeros((0, 4, 2))
     edges = np.linalg.norm(np.roll(px, -1, axis=1) - px, axis=2)
     w, h = camera.width, camera.height
     inside = np.all((px[..., 0] >= 3) & (px[..., 0] <= w - 4) & (px[..., 1] >= 3)
                     & (px[..., 1] <= h - 4), axis=1)
-    c = cos[rows]
-    return Projected(rows, px, edges.mean(axis=1),
-                     np.sqrt(np.maximum(1.0 - c ** 2, 0.0)) / np.maximum(c, 1e-3), inside)
+    c = cos[frame, rows]
+    return frame, Projected(rows, px, edges.mean(axis=1),
+                            np.sqrt(np.maximum(1.0 - c ** 2, 0.0)) / np.maximum(c, 1e-3),
+                            inside)
+
+
+def project_layout(camera: Camera, layout: MarkerLayout, camera_T_world: FloatArray
+                   ) -> Projected:
+    """The layout's markers that face the camera and lie in front of it, projected."""
+    return _project_frames(camera, layout, np.asarray(camera_T_world, float)[None])[1]
 
 
 def image_motion(camera: Camera, layout: MarkerLayout, start: FloatArray, end: FloatArray
                   ) -> FloatArray:
-    """(M, 2) each marker centre's image motion between two ``camera_T_world`` [px]
-    (zero for a marker behind the camera at either instant)."""
+    """(..., M, 2) each marker centre's image motion between two ``camera_T_world`` (...,
+    4, 4) [px] (zero for a marker behind the camera at either instant)."""
     centres = layout.world_T_marker[:, :3, 3]
-    a, b = geo.transform_points(start, centres), geo.transform_points(end, centres)
-    ok = (a[:, 2] > 0.05) & (b[:, 2] > 0.05)
-    motion = np.zeros((len(centres), 2))
+    start, end = np.asarray(start, float), np.asarray(end, float)
+    a = geo.transform_points(start[..., None, :, :], centres)
+    b = geo.transform_points(end[..., None, :, :], centres)
+    ok = (a[..., 2] > 0.05) & (b[..., 2] > 0.05)
+    motion = np.zeros((*ok.shape, 2))
     if ok.any():
         motion[ok] = camera.project(b[ok]) - camera.project(a[ok])
     return motion
@@ -161,6 +172,9 @@ def split_affine(corners: FloatArray, errors: FloatArray) -> tuple[FloatArray, F
 class FastDetector:
     """The detection model applied to a layout's projected corners."""
 
+    #: camera poses projected at once (bounds the memory of a long run's frames)
+    CHUNK = 512
+
     def __init__(self, camera: Camera, layout: MarkerLayout, model: DetectionModel):
         self.camera, self.layout, self.model = camera, layout, model
 
@@ -168,20 +182,43 @@ class FastDetector:
                rng: np.random.Generator) -> Detections:
         """What the detector would find in the image; ``motion_px`` (M, 2): each marker's
         image motion during the exposure."""
-        p = project_layout(self.camera, self.layout, camera_T_world)
-        if not len(p.rows):
-            return Detections.empty()
-        blur = np.hypot(*motion_px[p.rows].T)
-        found = rng.uniform(size=len(p.rows)) < self.model.probability(
-            p.side, p.tan_theta, blur) * p.inside
+        return self.detect_frames(np.asarray(camera_T_world, float)[None],
+                                  np.asarray(motion_px, float)[None], rng)[0]
+
+    def detect_frames(self, camera_T_world: FloatArray, motion_px: FloatArray,
+                      rng: np.random.Generator) -> list[Detections]:
+        """:meth:`detect` of each camera pose (N, 4, 4) with its markers' motion (N, M, 2),
+        in order: the same draws as one call after the other, the geometry done at once."""
+        out: list[Detections] = []
+        for lo in range(0, len(camera_T_world), self.CHUNK):
+            hi = min(lo + self.CHUNK, len(camera_T_world))
+            out += self._detect_chunk(camera_T_world[lo:hi], motion_px[lo:hi], rng)
+        return out
+
+    def _detect_chunk(self, camera_T_world: FloatArray, motion_px: FloatArray,
+                      rng: np.random.Generator) -> list[Detections]:
+        frame, p = _project_frames(self.camera, self.layout, camera_T_world)
+        counts = np.bincount(frame, minlength=len(camera_T_world))
+        draws = [[], [], [], [], []]  # each frame's, in the order it takes them
+        for k in counts[counts > 0]:
+            draws[0].append(rng.uniform(size=k))
+            draws[1].append(rng.normal(size=(k, 4, 2)))
+            draws[2].append(rng.uniform(size=k))
+            draws[3].append(rng.integers(0, 4, k))
+            draws[4].append(rng.normal(0.0, self.model.wrong_sigma_px, (k, 2)))
+        if not len(frame):
+            return [Detections.empty() for _ in counts]
+        found_u, normal, wrong_u, which, run_off = (np.concatenate(d) for d in draws)
+        blur = np.hypot(*motion_px[frame, p.rows].T)
+        found = found_u < self.model.probability(p.side, p.tan_theta, blur) * p.inside
         sigma = self.model.corner_sigma(p.side, p.tan_theta, blur)
-        affine, projective = split_affine(p.corners, rng.normal(size=p.corners.shape))
+        affine, projective = split_affine(p.corners, normal)
         share = self.model.projective_fraction
         noise = affine * np.sqrt((1 - share) / 0.75) + projective * np.sqrt(share / 0.25)
         noisy = p.corners + noise * sigma[:, None, None]
-        wrong = rng.uniform(size=len(p.rows)) < self.model.wrong_probability(p.side, p.tan_theta)
-        which = rng.integers(0, 4, len(p.rows))
-        run_off = rng.normal(0.0, self.model.wrong_sigma_px, (len(p.rows), 2))
+        wrong = wrong_u < self.model.wrong_probability(p.side, p.tan_theta)
         noisy[np.flatnonzero(wrong), which[wrong]] += run_off[wrong]
         ids = np.asarray(self.layout.ids)[p.rows]
-        return Detections(ids[found], noisy[found])
+        edges = np.r_[0, np.cumsum(counts)]
+        return [Detections(ids[a:b][found[a:b]], noisy[a:b][found[a:b]])
+                for a, b in zip(edges[:-1], edges[1:], strict=True)]

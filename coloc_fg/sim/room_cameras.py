@@ -22,6 +22,7 @@ on their own: other users do not hide a cube.
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import NamedTuple
 
@@ -30,13 +31,13 @@ from scipy.spatial.transform import Rotation
 
 from .. import geometry as geo
 from ..aruco.camera import Camera
-from ..aruco.detect import detect_markers, make_detector
+from ..aruco.detect import Detections
 from ..aruco.fusion import body_pose, fuse_poses
 from ..aruco.markers import MarkerLayout, dictionary, dictionary_size, facing
 from ..aruco.pose import PoseLimits, PoseTracker
 from ..errors import ConfigError
-from .detection_model import DetectionModel, FastDetector, image_motion
-from .render import Lighting, MarkerRenderer
+from .detection_model import DetectionModel, image_motion
+from .detector import Mode, SimDetector
 
 FloatArray = geo.FloatArray
 FACES = 5  #: markers on a cube: top, front, back, left, right
@@ -169,12 +170,12 @@ class CameraRig:
 class RoomObserver:
     """The room cameras on one user's cube, image set after image set."""
 
-    def __init__(self, rig: CameraRig, cube: MarkerLayout, camera: Camera, mode: str,
+    def __init__(self, rig: CameraRig, cube: MarkerLayout, camera: Camera, mode: Mode,
                  limits: PoseLimits, detection: DetectionModel, pixel_noise: float,
                  world_T_cube: FloatArray, start: FloatArray, end: FloatArray):
         """``world_T_cube`` (N, 4, 4): the cube at each capture, ``start`` and ``end`` at the
         edges of its exposure."""
-        self.rig, self.cube, self.camera, self.mode = rig, cube, camera, mode
+        self.rig, self.cube, self.camera = rig, cube, camera
         self.world_T_cube, self.start, self.end = world_T_cube, start, end
         self.limits = limits
         # each camera's pose of the cube is not gated: its position in the cube's frame is
@@ -182,24 +183,26 @@ class RoomObserver:
         per_camera = dataclasses.replace(limits, max_position_sigma_m=100.0)
         self.trackers = [PoseTracker(cube, camera, per_camera) for _ in rig.world_T_camera]
         self.camera_T_world = geo.inverse(rig.world_T_camera)
-        if mode == "rendered":
-            self.renderer = MarkerRenderer(camera, cube, Lighting(pixel_noise=pixel_noise))
-            self.detector = make_detector(cube.dictionary)
-        else:
-            self.fast = FastDetector(camera, cube, detection)
+        self.detector = SimDetector(mode, camera, cube, detection, pixel_noise)
 
-    def observe(self, i: int, stamp: float, rng: np.random.Generator) -> Sighting:
-        """The fused pose of the cube in image set ``i``, captured at ``stamp``."""
+    def observe(self, capture: FloatArray, rng: np.random.Generator,
+                frame_rngs: list[np.random.Generator] | None) -> Iterator[Sighting]:
+        """The fused pose of the cube in each image set, captured at ``capture`` (N,): each
+        set's images camera after camera (:meth:`SimDetector.detect_frames`, set ``i``'s all
+        on ``frame_rngs[i]`` when rendered)."""
+        camera_T_cube = self.camera_T_world[None] @ self.world_T_cube[:, None]  # (N, C, 4, 4)
+        motion = image_motion(self.camera, self.cube, self.camera_T_world[None]
+                              @ self.start[:, None], self.camera_T_world[None] @ self.end[:, None])
+        n, c = camera_T_cube.shape[:2]
+        found = self.detector.detect_frames(
+            camera_T_cube.reshape(n * c, 4, 4), motion.reshape(n * c, *motion.shape[2:]), rng,
+            None if frame_rngs is None else [r for r in frame_rngs for _ in range(c)])
+        for i, stamp in enumerate(capture):
+            yield self._sighting(float(stamp), found[i * c:(i + 1) * c])
+
+    def _sighting(self, stamp: float, found: list[Detections]) -> Sighting:
         poses, covs, markers, sq, views, ambiguous = [], [], [], [], [], False
-        for c, tracker in enumerate(self.trackers):
-            camera_T_cube = self.camera_T_world[c] @ self.world_T_cube[i]
-            motion = image_motion(self.camera, self.cube, self.camera_T_world[c]
-                                  @ self.start[i], self.camera_T_world[c] @ self.end[i])
-            if self.mode == "rendered":
-                det = detect_markers(self.renderer.render(camera_T_cube, motion, rng),
-                                     self.detector)
-            else:
-                det = self.fast.detect(camera_T_cube, motion, rng)
+        for c, (tracker, det) in enumerate(zip(self.trackers, found, strict=True)):
             pose = tracker.update(stamp, det)
             ambiguous |= pose.ambiguous
             if pose.world_T_camera is None:

@@ -148,7 +148,7 @@ def test_rendered_mode_detects_with_opencv_and_agrees_with_the_fast_mode():
     ({"exposure_ms": -1.0}, "exposure_ms"),
     ({"distortion": (0.1, 0.2, 0.3)}, "distortion"),
     ({"width": 10}, "width"),
-    ({"mode": "painted"}, "mode 'fast' or 'rendered'"),
+    ({"mode": "painted"}, "mode one of fast, rendered"),
     ({"setup": "outside_in"}, "setup must be one of headset_camera, room_cameras"),
 ])
 def test_bad_models(change, message):
