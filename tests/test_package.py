@@ -1,6 +1,7 @@
 """Package-level promises: light import, every module importable alone (no hidden cycle),
 lint-clean sources."""
 
+import os
 import shutil
 import subprocess
 import sys
@@ -34,22 +35,59 @@ MODULES = sorted(".".join(p.relative_to(ROOT).with_suffix("").parts).removesuffi
                  for p in (ROOT / "coloc_fg").rglob("*.py") if p.name != "__main__.py")
 
 
+#: imports each module named on its command line first, on a clean slate of the project's
+#: modules: a fork (where there is one) of a process that has imported only the third-party
+#: libraries the modules import at their top (they cannot hide a cycle of the project's, and
+#: importing them once instead of once per module is most of the cost), else a fresh
+#: interpreter per module; prints the ones that fail, with their error
+_IMPORT_EACH_FIRST = """
+import os, subprocess, sys
+failed = []
+if hasattr(os, "fork"):
+    import numpy, scipy.optimize, scipy.spatial.transform, scipy.special, scipy.stats, yaml
+    import threadpoolctl
+for name in sys.argv[1:]:
+    if not hasattr(os, "fork"):
+        p = subprocess.run([sys.executable, "-c", f"import {name}"], capture_output=True,
+                           text=True)
+        if p.returncode:
+            failed.append(name + ": " + p.stderr.strip().splitlines()[-1])
+        continue
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:
+        os.close(r)
+        try:
+            __import__(name)
+            code = 0
+        except BaseException as exc:
+            os.write(w, f"{type(exc).__name__}: {exc}".encode()[:2000])
+            code = 1
+        os._exit(code)
+    os.close(w)
+    with os.fdopen(r, "rb") as pipe:
+        message = pipe.read().decode(errors="replace")
+    if os.waitpid(pid, 0)[1]:
+        failed.append(name + ": " + message)
+print("\\n".join(failed))
+"""
+
+
+def _failing_imports(names: list[str]) -> str:
+    env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+    return subprocess.run([sys.executable, "-c", _IMPORT_EACH_FIRST, *names], cwd=ROOT,
+                          capture_output=True, text=True, check=True, env=env).stdout.strip()
+
+
 def test_every_module_imports_alone_in_a_fresh_interpreter():
     """An import cycle that function-level imports used to hide shows as an ImportError when
-    the module on the cycle is the first one imported; so import each first, in its own
-    interpreter (one process imports them one after another, each after a clean slate)."""
-    code = ("import importlib, subprocess, sys\n"
-            "failed = []\n"
-            "for name in sys.argv[1:]:\n"
-            "    p = subprocess.run([sys.executable, '-c', f'import {name}'],\n"
-            "                       capture_output=True, text=True)\n"
-            "    if p.returncode:\n"
-            "        failed.append(name + ': ' + p.stderr.strip().splitlines()[-1])\n"
-            "print('\\n'.join(failed))\n")
+    the module on the cycle is the first one imported; so import each first, on a clean slate
+    (``_IMPORT_EACH_FIRST``), and check that a module that cannot be imported is reported."""
     assert len(MODULES) > 40
-    out = subprocess.run([sys.executable, "-c", code, *MODULES], capture_output=True,
-                         text=True, check=True).stdout.strip()
-    assert out == ""
+    assert _failing_imports(MODULES) == ""
+    assert _failing_imports(["coloc_fg.geometry", "coloc_fg.no_such_module"]) \
+        == "coloc_fg.no_such_module: ModuleNotFoundError: No module named " \
+           "'coloc_fg.no_such_module'"
 
 
 def _project_imports() -> dict[str, set[str]]:
