@@ -3,8 +3,9 @@
 configs/aruco.yaml in the fast mode against the same run on mocap (goal: at most 2x); with
 each mode, how far its poses are off the truth (median and worst); the detection stage alone
 in each mode (rendering and OpenCV's detector, or the model of it) against the rest of a
-frame, the same in both (PnP, its covariance, the stream); and what each strategy adds to the
-run on markers (the run with that strategy alone, the same simulation).
+frame, the same in both (the motion and the headset, each image's PnP and its covariance,
+the stream: the fast mode's seconds a frame less its detection's); and what each strategy
+adds to the run on markers (the run with that strategy alone, the same simulation).
 
     python benchmarks/aruco.py [--json] [--scenario patrol] [--seconds 60] [--config FILE]
 
@@ -144,8 +145,8 @@ def main() -> None:
     if detection:
         print(f"the detection stage alone: rendered {detection['detection_rendered_ms']:.2f} "
               f"ms per image, fast {detection['detection_fast_ms']:.3f} ms: "
-              f"{detection['detection_speedup']:.0f}x; the rest of a frame, the same in both "
-              f"modes: {detection['rest_of_frame_ms']:.2f} ms")
+              f"{detection['detection_speedup']:.0f}x; the rest of a frame (motion, headset, "
+              f"PnP, stream), the same in both modes: {detection['rest_of_frame_ms']:.2f} ms")
     for mode in figures:
         print(f"{mode}: the poses are off the truth by {figures[mode]['error_median_mm']:.2f} "
               f"mm (median), {figures[mode]['error_max_mm']:.1f} mm at worst")
