@@ -4,6 +4,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+from coloc_fg.sim.detection_fit import load_cell_stats
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -17,3 +19,21 @@ def test_batch_keyframes_runs():
     rows = [line.split() for line in lines[2:]]
     assert [float(r[0]) for r in rows] == [0.05, 0.3]
     assert all(float(r[1]) < 1.5 for r in rows)  # mean error, mm
+
+
+def test_fit_detection_model_compares_and_saves_the_rendered_cells(tmp_path):
+    """A few views a cell (the figures mean nothing at that size): both comparisons print
+    their worst cell, and the rendered cells are written as the test of the fast mode reads
+    them."""
+    cells = tmp_path / "cells.csv"
+    proc = subprocess.run([sys.executable, str(ROOT / "experiments" / "fit_detection_model.py"),
+                           "--no-fit", "--compare-per-cell", "2", "--noise-floor",
+                           "--save-rendered", str(cells)],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    worst = [line for line in proc.stdout.splitlines() if line.startswith("worst cell")]
+    assert len(worst) == 2 and "rendered" in worst[0] and "fast" in worst[0] \
+        and "again" in worst[1]
+    stats = load_cell_stats(cells)
+    assert len(stats) == 25 and all(c.detected <= 2 for c in stats)
+    assert cells.read_text().startswith("# rendered views, 2 a cell, seed 1: python ")

@@ -4,13 +4,15 @@
 it, ``mode="fast"``) and measures what the detector gives; :func:`fit_detection_model` fits
 :class:`~coloc_fg.sim.detection_model.DetectionModel`'s constants to rendered views
 (``experiments/fit_detection_model.py`` prints them); :func:`agreement` compares the modes
-cell by cell (``tests/sim/test_detection_fit.py``).
+cell by cell (``tests/sim/test_detection_fit.py``), from views or from their cells' figures
+as :func:`save_cell_stats` wrote them (rendering enough views takes minutes).
 """
 
 from __future__ import annotations
 
 import dataclasses
 from dataclasses import astuple, dataclass, fields
+from pathlib import Path
 
 import numpy as np
 from scipy.optimize import minimize
@@ -19,6 +21,8 @@ from .. import geometry as geo
 from ..aruco.camera import Camera
 from ..aruco.detect import detect_markers, make_detector, marker_poses
 from ..aruco.markers import MarkerLayout, facing
+from ..errors import FormatError
+from ..io._text import numbered_rows, parse_floats, read_text
 from .detection_model import DetectionModel, FastDetector, project_layout, split_affine
 from .render import Lighting, MarkerRenderer
 
@@ -259,10 +263,61 @@ def cell_stats(views: Views, distances_m, angles_deg) -> list[CellStats]:
     return out
 
 
-def agreement(rendered: Views, fast: Views, distances_m, angles_deg
-              ) -> tuple[list[tuple[CellStats, CellStats]], float, float]:
-    """The two modes cell by cell, and their flip rates over every detection."""
-    pairs = list(zip(cell_stats(rendered, distances_m, angles_deg),
-                     cell_stats(fast, distances_m, angles_deg), strict=True))
-    return (pairs, float(rendered.flipped[rendered.detected].mean()),
-            float(fast.flipped[fast.detected].mean()))
+def grid_flip_rate(stats: list[CellStats]) -> float:
+    """The flip rate over every detection of the cells."""
+    detected = sum(c.detected for c in stats)
+    flips = sum(round(c.flip_rate * c.detected) for c in stats if c.detected)
+    return flips / detected if detected else float("nan")
+
+
+def agreement(rendered: Views | list[CellStats], fast: Views | list[CellStats], distances_m,
+              angles_deg) -> tuple[list[tuple[CellStats, CellStats]], float, float]:
+    """The two modes cell by cell, and their flip rates over every detection; either given
+    as views or as their cells' figures (:func:`load_cell_stats`), cell for cell the grid
+    of ``distances_m`` and ``angles_deg``."""
+    grid = [(float(d), float(a)) for d in distances_m for a in angles_deg]
+
+    def stats(x: Views | list[CellStats]) -> list[CellStats]:
+        cells = x if isinstance(x, list) else cell_stats(x, distances_m, angles_deg)
+        if [(c.distance_m, c.angle_deg) for c in cells] != grid:
+            raise ValueError(f"agreement: the cells are not those of distances {distances_m} "
+                             f"x angles {angles_deg}")
+        return cells
+
+    a, b = stats(rendered), stats(fast)
+    return list(zip(a, b, strict=True)), grid_flip_rate(a), grid_flip_rate(b)
+
+
+CELL_COLUMNS = tuple(f.name for f in fields(CellStats))
+
+
+def save_cell_stats(path: str | Path, stats: list[CellStats], comment: str = "") -> None:
+    """The cells' figures as a CSV file with a header of :class:`CellStats`' fields, after
+    ``comment``'s lines (each starting ``#``)."""
+    lines = [f"# {c}" for c in comment.splitlines()] + [",".join(CELL_COLUMNS)]
+    lines += [",".join(repr(v) for v in astuple(c)) for c in stats]
+    Path(path).write_text("\n".join(lines) + "\n")
+
+
+def load_cell_stats(path: str | Path) -> list[CellStats]:
+    """The cells' figures :func:`save_cell_stats` wrote; a :class:`FormatError` names the
+    line of anything else."""
+    rows = numbered_rows(path, read_text(path), ",")
+    first = next(rows, None)
+    if first is None or tuple(first[1]) != CELL_COLUMNS:
+        raise FormatError(path, f"expected the header {','.join(CELL_COLUMNS)}",
+                          line=first[0] if first else None)
+    out = []
+    for line, values in rows:
+        if len(values) != len(CELL_COLUMNS):
+            raise FormatError(path, f"{len(values)} fields; expected {len(CELL_COLUMNS)} "
+                              "like the header", line=line)
+        v = parse_floats(path, line, values, ", ".join(CELL_COLUMNS))
+        if not (0 <= v[2] <= 1 and 0 <= v[4] <= 1 and 0 <= v[5] <= 1 and v[3] > 0
+                and v[6] >= 0 and v[6] == int(v[6])):
+            raise FormatError(path, "rates must be in [0, 1], corner_rms_px > 0 and detected "
+                              "a count", line=line)
+        out.append(CellStats(*v[:6], int(v[6])))
+    if not out:
+        raise FormatError(path, "no cells after the header")
+    return out
