@@ -15,6 +15,8 @@ import yaml
 
 from .. import geometry as geo
 from ..errors import ConfigError
+from .graph_model import BatchParams
+from .noise import params_from_summary
 from .result import CalibrationResult
 
 FloatArray = geo.FloatArray
@@ -95,6 +97,11 @@ def load_calibration(path) -> CalibrationResult:
     if noise is not None and (not isinstance(noise, dict) or not all(
             isinstance(v, int | float) for v in noise.values())):
         raise ConfigError(f"{p}: noise: expected a mapping of names to numbers")
+    if noise is not None:
+        try:  # the noise the graph would weigh by: known names, values it can take
+            params_from_summary(noise, BatchParams())
+        except ValueError as exc:
+            raise ConfigError(f"{p}: noise: {str(exc).removeprefix('noise: ')}") from None
     return CalibrationResult(
         str(data.get("method", "?")), body_T_eye, world_T_track,
         number("clock_offset_s", required=True),

@@ -56,6 +56,37 @@ class BatchParams:
     #: simulator's); a ``drift`` argument overrides it
     drift: DriftModel = field(default_factory=DriftModel)
 
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            value = getattr(self, f.name)
+            if f.name in _COUNTS:
+                if isinstance(value, bool) or not isinstance(value, int | np.integer) \
+                        or value < 1:
+                    raise ValueError(f"BatchParams.{f.name} must be a whole number >= 1, got "
+                                     f"{value!r}")
+            elif f.name in _NON_NEGATIVE:
+                _check_number(f.name, value, 0.0)
+            elif f.name not in ("robust", "drift"):
+                _check_number(f.name, value, None)
+        if not isinstance(self.robust, RobustLoss):
+            raise ValueError(f"BatchParams.robust must be a RobustLoss, got {self.robust!r}")
+        if not isinstance(self.drift, DriftModel):
+            raise ValueError(f"BatchParams.drift must be a DriftModel, got {self.drift!r}")
+
+
+_COUNTS = ("max_iterations", "offset_rounds", "max_samples")
+_NON_NEGATIVE = ("drift_min_span_s",)
+
+
+def _check_number(name: str, value: object, minimum: float | None) -> None:
+    """A finite number above 0 (``minimum`` None) or at least ``minimum``."""
+    ok = isinstance(value, int | float | np.integer | np.floating) \
+        and not isinstance(value, bool) \
+        and np.isfinite(value) and (value > 0 if minimum is None else value >= minimum)
+    if not ok:
+        bound = "> 0" if minimum is None else f">= {minimum:g}"
+        raise ValueError(f"BatchParams.{name} must be a finite number {bound}, got {value!r}")
+
 
 def keys(user: int = 0):
     """Keys of one user's ``body_T_eye`` and of its keyframes (users share one graph)."""

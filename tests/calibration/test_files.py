@@ -49,6 +49,10 @@ def test_a_file_without_the_newer_keys_is_a_constant_offset(tmp_path):
     ("clock_epoch_s", float("inf"), r"clock_epoch_s: expected a finite number"),
     ("body_T_eye_covariance", [[1.0, 2.0]], r"body_T_eye_covariance: expected a 6x6"),
     ("noise", {"meas_pos_m": "x"}, r"noise: expected a mapping of names to numbers"),
+    ("noise", {"meas_pos_m": 0.0}, r"noise: BatchParams.meas_pos_m must be a finite number > 0"),
+    ("noise", {"drift_yaw_per_sqrt_s_deg": -1.0}, r"noise: yaw_rw_per_sqrt_s_deg must be finite "
+     r"and >= 0"),
+    ("noise", {"mocap_pos_m": 0.001}, r"noise: unknown key\(s\) mocap_pos_m; known: "),
 ])
 def test_bad_values_name_their_key(tmp_path, key, value, message):
     path = tmp_path / "cal.yaml"

@@ -5,7 +5,12 @@ import pytest
 
 from coloc_fg import geometry as geo
 from coloc_fg.calibration import calibrate, offset_error
-from coloc_fg.calibration.graph import calibrate_graph, calibrate_users, sample_error
+from coloc_fg.calibration.graph import (
+    BatchParams,
+    calibrate_graph,
+    calibrate_users,
+    sample_error,
+)
 from coloc_fg.sim import HeadsetModel, MocapModel, SimConfig, simulate
 
 NOISE_FREE = SimConfig(
@@ -137,3 +142,17 @@ def test_a_clock_search_started_far_off_finds_the_clock(monkeypatch, start_ms):
     assert t_err < 0.002 and r_err < 0.2
     stuck = calibrate_graph(*recording, params=BatchParams(offset_reach_s=0.001))
     assert abs(stuck.clock_offset_s - 0.3) > 0.005
+
+
+@pytest.mark.parametrize(("change", "message"), [
+    ({"keyframe_s": 0.0}, r"BatchParams.keyframe_s must be a finite number > 0, got 0.0"),
+    ({"meas_rot_deg": float("nan")}, r"BatchParams.meas_rot_deg must be a finite number > 0"),
+    ({"drift_min_span_s": -1.0}, r"BatchParams.drift_min_span_s must be a finite number >= 0"),
+    ({"max_iterations": 0}, r"BatchParams.max_iterations must be a whole number >= 1, got 0"),
+    ({"offset_rounds": 2.5}, r"BatchParams.offset_rounds must be a whole number >= 1"),
+    ({"robust": "huber"}, r"BatchParams.robust must be a RobustLoss, got 'huber'"),
+])
+def test_bad_batch_params_name_the_field(change, message):
+    with pytest.raises(ValueError, match=message):
+        BatchParams(**change)
+    assert BatchParams(drift_min_span_s=0.0, max_samples=np.int64(100)).max_samples == 100
