@@ -76,7 +76,7 @@ def compare(a: Views, b: Views, names: tuple[str, str]) -> None:
     print(f"worst cell: corner RMS off by {100 * abs(off):.0f} % ({worst[0].distance_m:.1f} m, "
           f"{worst[0].angle_deg:.0f} deg), detection rate by {100 * worst_det:.0f} points; "
           f"flips over the grid: {names[0]} {flips_a:.3f}, {names[1]} {flips_b:.3f} "
-          f"({flips_b / flips_a:.2f}x)")
+          f"({f'{flips_b / flips_a:.2f}x' if flips_a > 0 else f'none in {names[0]}'})")
 
 
 def main() -> None:
@@ -92,6 +92,9 @@ def main() -> None:
     ap.add_argument("--save-rendered", metavar="CELLS.csv",
                     help="write the rendered sample's figures per cell")
     args = ap.parse_args()
+    if args.per_cell < 3 or args.compare_per_cell < 1:
+        ap.error("--per-cell takes 3 views or more (a third of them blurred), "
+                 "--compare-per-cell 1 or more")
     camera = Camera.pinhole()
     model = DetectionModel() if args.no_fit else fitted_model(camera, args.per_cell,
                                                               args.seed)

@@ -71,29 +71,40 @@ class MarkerStream(ReferenceStream):
         return dataclasses.replace(s, corners=self.corners.take(self.measured))
 
 
+def stream_of_poses(body: str, capture_stamps: FloatArray, arrival_stamps: FloatArray,
+                    poses: list[tuple[FloatArray | None, int, bool, float, float]],
+                    corners: Corners, detections: DetectionLog | None = None) -> MarkerStream:
+    """A stream from each image's ``(world_T_body or None, markers, ambiguous,
+    reprojection_px, position_sigma_m)``, in order."""
+    n = len(poses)
+    world_T_body = np.full((n, 4, 4), np.nan)
+    markers = np.zeros(n, int)
+    ambiguous = np.zeros(n, bool)
+    rms = np.full(n, np.nan)
+    sigma = np.full(n, np.inf)
+    for k, (pose, used, flip, px, sigma_m) in enumerate(poses):
+        if pose is not None:
+            world_T_body[k] = pose
+        markers[k], ambiguous[k], rms[k], sigma[k] = used, flip, px, sigma_m
+    return MarkerStream(body, np.asarray(capture_stamps, float),
+                        np.asarray(arrival_stamps, float), world_T_body, markers, ambiguous,
+                        rms, sigma, corners, detections)
+
+
 def marker_stream(body: str, capture_stamps: FloatArray, arrival_stamps: FloatArray,
                   detections: DetectionLog, layout: MarkerLayout, camera: Camera,
                   limits: PoseLimits | None = None) -> MarkerStream:
     """The camera's poses on ``layout`` from what it detected in each image (captured at
     ``capture_stamps``, on its clock), image after image (:class:`PoseTracker`)."""
     tracker = PoseTracker(layout, camera, limits)
-    n = len(detections)
-    poses = np.full((n, 4, 4), np.nan)
-    markers = np.zeros(n, int)
-    ambiguous = np.zeros(n, bool)
-    rms = np.full(n, np.nan)
-    sigma = np.full(n, np.inf)
-    views = []
-    for k in range(n):
+    poses, views = [], []
+    for k in range(len(detections)):
         pose = tracker.update(float(capture_stamps[k]), detections.image(k))
-        if pose.world_T_camera is not None:
-            poses[k] = pose.world_T_camera
-        markers[k], ambiguous[k], rms[k] = pose.markers, pose.ambiguous, pose.reprojection_px
-        sigma[k] = pose.position_sigma_m
+        poses.append((pose.world_T_camera, pose.markers, pose.ambiguous, pose.reprojection_px,
+                      pose.position_sigma_m))
         views.append(pose.corners(camera))
-    return MarkerStream(body, np.asarray(capture_stamps, float),
-                        np.asarray(arrival_stamps, float), poses, markers, ambiguous, rms,
-                        sigma, Corners.from_images(views, camera.focal_px), detections)
+    return stream_of_poses(body, capture_stamps, arrival_stamps, poses,
+                           Corners.from_images(views, camera.focal_px), detections)
 
 
 def relocated(stream: MarkerStream, layout: MarkerLayout, camera: Camera,

@@ -43,7 +43,7 @@ from ..aruco.camera import Camera
 from ..aruco.detect import DetectionLog, Detections
 from ..aruco.markers import MarkerLayout, placed, room_layout
 from ..aruco.pose import PoseLimits
-from ..aruco.stream import MarkerStream, marker_stream
+from ..aruco.stream import MarkerStream, marker_stream, stream_of_poses
 from ..clock import ClockModel
 from ..corners import Corners
 from ..errors import ConfigError
@@ -240,20 +240,10 @@ def simulate_aruco(
     rig = rig if rig is not None else model.room.build(model.layout.side_m)
     room = RoomObserver(rig, model.cube.layout(user), camera, model.mode, model.pose_limits,
                         model.detection, model.pixel_noise, *poses_at)
-    poses = np.full((n, 4, 4), np.nan)
-    markers = np.zeros(n, int)
-    ambiguous = np.zeros(n, bool)
-    rms = np.full(n, np.nan)
-    sigma = np.full(n, np.inf)
-    views = []
-    for i, seen in enumerate(room.observe(capture, rng, frame_rngs)):
-        markers[i], ambiguous[i], rms[i] = seen.markers, seen.ambiguous, seen.reprojection_px
-        sigma[i] = seen.position_sigma_m
-        if seen.world_T_body is not None:
-            poses[i] = seen.world_T_body
-        views.append(seen.corners)
+    seen = list(room.observe(capture, rng, frame_rngs))  # its draws before the arrivals
     arrival = arrival_times(capture, model.latency_ms, model.latency_jitter_ms, rng)
-    corners = Corners.from_images(views, camera.focal_px,
+    corners = Corners.from_images([s.corners for s in seen], camera.focal_px,
                                   geo.inverse(rig.calibrated_world_T_camera))
-    return MarkerStream(body, camera_clock, arrival, poses, markers, ambiguous, rms, sigma,
-                        corners)
+    return stream_of_poses(body, camera_clock, arrival,
+                           [(s.world_T_body, s.markers, s.ambiguous, s.reprojection_px,
+                             s.position_sigma_m) for s in seen], corners)
