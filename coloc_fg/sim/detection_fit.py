@@ -293,7 +293,13 @@ CELL_COLUMNS = tuple(f.name for f in fields(CellStats))
 
 def save_cell_stats(path: str | Path, stats: list[CellStats], comment: str = "") -> None:
     """The cells' figures as a CSV file with a header of :class:`CellStats`' fields, after
-    ``comment``'s lines (each starting ``#``)."""
+    ``comment``'s lines (each starting ``#``); every figure must be finite (a cell with a
+    view whose corners are all within ``WRONG_CORNER_PX``)."""
+    for c in stats:
+        if not np.all(np.isfinite(astuple(c))):
+            raise ValueError(f"save_cell_stats: the cell at {c.distance_m} m, {c.angle_deg} "
+                             "deg has no figures to store (no view detected with its "
+                             "corners close)")
     lines = [f"# {c}" for c in comment.splitlines()] + [",".join(CELL_COLUMNS)]
     lines += [",".join(repr(v) for v in astuple(c)) for c in stats]
     Path(path).write_text("\n".join(lines) + "\n")

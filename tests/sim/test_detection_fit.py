@@ -9,6 +9,7 @@ import pytest
 from coloc_fg.aruco.camera import Camera
 from coloc_fg.errors import FormatError
 from coloc_fg.sim.detection_fit import (
+    CellStats,
     agreement,
     cell_stats,
     fit_detection_model,
@@ -95,6 +96,9 @@ def test_cell_figures_are_read_back_as_written_and_bad_files_name_the_line(tmp_p
     assert load_cell_stats(path) == cells
     with pytest.raises(ValueError, match="not those of distances"):
         agreement(cells, cells, (1.0, 4.0), (0, 20))
+    empty = CellStats(40.0, 0.0, 0.0, np.nan, np.nan, np.nan, 0)  # nothing detected
+    with pytest.raises(ValueError, match=r"the cell at 40.0 m, 0.0 deg has no figures"):
+        save_cell_stats(tmp_path / "empty.csv", [*cells, empty])
     text = path.read_text().splitlines()
     for lines, message in (
             (text[:3] + ["1.0,0.0,0.5"], r"cells.csv:4: 3 fields; expected 7"),
