@@ -87,9 +87,10 @@ class CalibrationSpec:
     #: a calibration method, or ``truth`` to use the simulator's
     method: CalibrationMethod | Literal["truth"] = CalibrationMethod.PAPER
     duration_s: float = 60.0  #: length of the simulated calibration recording
-    #: methods compared on every calibration recording (default: all but the slower graph)
+    #: methods compared on every calibration recording (default: all but the slower graphs;
+    #: ``graph_corners`` takes a headset camera's marker corners)
     compare: list[CalibrationMethod] = field(default_factory=lambda: [
-        m for m in CalibrationMethod if m != CalibrationMethod.GRAPH])
+        m for m in CalibrationMethod if m.uses_pairs])
     #: multi-user runs: ``graph`` calibrates all users' recordings in one graph with one
     #: clock offset (their headsets on one clock, as the simulator's are)
     shared_clock_offset: bool = False
@@ -203,6 +204,10 @@ class ExperimentConfig:
         if self.recordings and self.calibration.method == "truth":
             raise ValueError("calibration.method: recordings have no truth to calibrate with; "
                              "choose a calibration method")
+        if self.recordings and self.calibration.method == CalibrationMethod.GRAPH_CORNERS:
+            raise ValueError("calibration.method: a recording is calibrated on its reference's "
+                             "poses; graph_corners runs on simulated headset cameras: choose "
+                             "another method")
         if not 60.0 <= self.rate_hz <= 120.0:
             raise ValueError(f"rate_hz must be in [60, 120] Hz, got {self.rate_hz}")
         columns = [s.column for s in self.strategies]
@@ -232,6 +237,15 @@ class ExperimentConfig:
                 self.aruco.layout.build()
             except ConfigError as exc:
                 raise ValueError(f"aruco.layout: {exc}") from None
+        corners = [f"calibration.{key}" for key, wanted in (
+            ("method", [self.calibration.method]), ("compare", self.calibration.compare))
+            if CalibrationMethod.GRAPH_CORNERS in wanted]
+        if corners and not (self.reference == "aruco" and self.aruco.setup == "headset_camera"):
+            raise ValueError(f"{' and '.join(corners)}: graph_corners calibrates from the "
+                             "corners a headset camera saw (reference: aruco, aruco.setup: "
+                             f"headset_camera); this config has reference: {self.reference}"
+                             + (f", aruco.setup: {self.aruco.setup}"
+                                if self.reference == "aruco" else ""))
         if self.calibration.map_markers and not (self.reference == "aruco"
                                                  and self.aruco.setup == "headset_camera"):
             raise ValueError("calibration.map_markers: markers are mapped from a headset "

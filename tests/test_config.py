@@ -87,12 +87,16 @@ def test_override_errors():
         load_config(None, ["walk.speed_mps=fast"])
 
 
-def test_recordings_cannot_use_the_simulators_truth(tmp_path):
+@pytest.mark.parametrize("method, message", [
+    ("truth", "recordings have no truth"),
+    ("graph_corners", "a recording is calibrated on its reference's poses"),
+])
+def test_recordings_cannot_use_the_simulators_truth_nor_corners(tmp_path, method, message):
     rec = tmp_path / "r.txt"
     rec.write_text("0 0 0 0 0 0 0 1\n")
     path = tmp_path / "rec.yaml"
-    path.write_text("scenarios: []\ncalibration: {method: truth}\nrecordings:\n"
+    path.write_text(f"scenarios: []\ncalibration: {{method: {method}}}\nrecordings:\n"
                     f"  - {{name: r, headset: {{path: {rec}, format: tum}}, "
                     f"mocap: {{path: {rec}, format: tum}}}}\n")
-    with pytest.raises(ConfigError, match="recordings have no truth"):
+    with pytest.raises(ConfigError, match=message):
         load_config(path)

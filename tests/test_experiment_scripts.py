@@ -1,5 +1,6 @@
 """The scripts in experiments/ run and print what they promise."""
 
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -37,3 +38,20 @@ def test_fit_detection_model_compares_and_saves_the_rendered_cells(tmp_path):
     stats = load_cell_stats(cells)
     assert len(stats) == 25 and all(c.detected <= 2 for c in stats)
     assert cells.read_text().startswith("# rendered views, 2 a cell, seed 1: python ")
+
+
+def test_corner_calibration_compares_the_two_graphs():
+    """One seed, one placement, a 20 s recording on one worker: both calibrations' errors
+    and the markers' (the figures mean little at that size)."""
+    proc = subprocess.run([sys.executable, str(ROOT / "experiments" / "corner_calibration.py"),
+                           "--seeds", "0", "--placements", "0.03", "--seconds", "20",
+                           "--workers", "1"], capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.strip().splitlines()
+    assert lines[0].startswith("eye_T_camera of 20 s calibration recordings, seeds 0")
+    assert lines[1] == "markers placed 3 cm, 3 deg off:"
+    errors = {line.split()[0]: float(re.search(r"[\d.]+ / ([\d.]+) mm", line).group(1))
+              for line in lines[2:4]}  # the worst, mm
+    assert set(errors) == {"graph", "graph_corners"} and max(errors.values()) < 5.0
+    assert "markers, two-step map" in lines[4] and "markers, graph_corners" in lines[5]
+    assert lines[6].startswith("  seconds a recording: graph ")

@@ -134,7 +134,7 @@ def map_markers(recordings: Sequence[tuple[DetectionLog, Camera]], layout: Marke
     """The non-anchor markers of ``layout`` mapped from the detections of ``recordings``
     (each with its camera; module docstring)."""
     import gtsam
-    from gtsam.symbol_shorthand import L, X
+    from gtsam.symbol_shorthand import X
 
     p = params or MappingParams()
     images = _images(recordings, layout, p.every)
@@ -148,7 +148,7 @@ def map_markers(recordings: Sequence[tuple[DetectionLog, Camera]], layout: Marke
                           f"(anchors: {np.asarray(layout.ids)[anchor].tolist()})")
     mapped = ~anchor & (seen >= p.min_images)
     used = anchor | mapped
-    graph, values = _priors(layout, anchor, mapped, seen, p)
+    graph, values = priors(layout, anchor, mapped, seen, p)
     for i, im in enumerate(images):
         if used[im.rows].any():
             values.insert(X(i), gtsam.Pose3(im.world_T_camera))
@@ -159,28 +159,47 @@ def map_markers(recordings: Sequence[tuple[DetectionLog, Camera]], layout: Marke
     result = gtsam.LevenbergMarquardtOptimizer(graph, values, lm).optimize()
     miss = _misses(images, used, result)
     rms = float(np.sqrt(np.mean(miss ** 2))) if len(miss) else float("nan")
-    poses = layout.world_T_marker.copy()
-    sigma = np.full(len(layout), np.nan)
+    marginals = None
     if mapped.any():
         # the covariance with the corners' noise as their misses measure it
         measured = gtsam.noiseModel.Isotropic.Sigma(2, max(rms, 0.01))
-        graph, _ = _priors(layout, anchor, mapped, seen, p)
+        graph, _ = priors(layout, anchor, mapped, seen, p)
         graph.push_back(_projections(images, used, measured))
         marginals = gtsam.Marginals(graph, result)
+    poses, sigma = marker_poses(layout, mapped, result, marginals)
+    out = MarkerLayout(layout.dictionary, layout.size_m, layout.ids, poses, layout.anchor)
+    _check_depth(layout, out, mapped, p)
+    return MarkerMap(out, mapped, seen, sigma, rms, len(images))
+
+
+def marker_poses(layout: MarkerLayout, mapped: np.ndarray, result, marginals
+                 ) -> tuple[FloatArray, FloatArray]:
+    """Each mapped marker's pose, the square fitted to its four solved corner points
+    (Umeyama), and the largest sigma of their centre from ``marginals``; the others as
+    ``layout`` has them, their sigma NaN."""
+    from gtsam.symbol_shorthand import L
+
+    poses = layout.world_T_marker.copy()
+    sigma = np.full(len(layout), np.nan)
     square = marker_corners(layout.size_m)
     centre = np.kron(np.full((1, 4), 0.25), np.eye(3))  # the centre of the four corners
     for row in np.flatnonzero(mapped):
         keys = [L(4 * row + c) for c in range(4)]
         rot, trans, _ = umeyama(square, np.array([result.atPoint3(k) for k in keys]))
         poses[row] = geo.make_pose(rot, trans)
-        joint = gtsam.KeyVector()
-        for k in keys:
-            joint.append(k)
-        cov = centre @ marginals.jointMarginalCovariance(joint).fullMatrix() @ centre.T
+        cov = centre @ joint_covariance(marginals, keys) @ centre.T
         sigma[row] = float(np.sqrt(np.linalg.eigvalsh(cov)[-1]))
-    out = MarkerLayout(layout.dictionary, layout.size_m, layout.ids, poses, layout.anchor)
-    _check_depth(layout, out, mapped, p)
-    return MarkerMap(out, mapped, seen, sigma, rms, len(images))
+    return poses, sigma
+
+
+def joint_covariance(marginals, keys) -> FloatArray:
+    """The joint marginal covariance of ``keys`` (a gtsam ``Marginals``), as one matrix."""
+    import gtsam
+
+    joint = gtsam.KeyVector()
+    for k in keys:
+        joint.append(k)
+    return marginals.jointMarginalCovariance(joint).fullMatrix()
 
 
 def _check_depth(planned: MarkerLayout, mapped_layout: MarkerLayout, mapped: np.ndarray,
@@ -210,10 +229,11 @@ class MappingWarning(UserWarning):
     """A marker map that looks biased."""
 
 
-def _priors(layout: MarkerLayout, anchor: np.ndarray, mapped: np.ndarray, seen: np.ndarray,
-            p: MappingParams):
-    """The seen anchors' and mapped markers' corners: their start values and priors, and the
-    mapped ones' printed squares (module docstring)."""
+def priors(layout: MarkerLayout, anchor: np.ndarray, mapped: np.ndarray, seen: np.ndarray,
+           p: MappingParams, start: FloatArray | None = None):
+    """The seen anchors' and mapped markers' corners: their priors (at ``layout``, the plan),
+    their start values (``start``, (M, 4, 3) world corners, or the plan's), and the mapped
+    ones' printed squares (module docstring)."""
     import gtsam
     from gtsam.symbol_shorthand import L
 
@@ -223,12 +243,13 @@ def _priors(layout: MarkerLayout, anchor: np.ndarray, mapped: np.ndarray, seen: 
     wall = p.wall_sigma_m if p.wall_sigma_m is not None else p.prior_sigma_m
     square = marker_corners(layout.size_m)
     world = layout.world_corners()
+    first = world if start is None else start
     for row in np.flatnonzero((anchor | mapped) & (seen > 0)):
         n = layout.world_T_marker[row, :3, 2]
         loose = gtsam.noiseModel.Gaussian.Covariance(
             p.prior_sigma_m ** 2 * (np.eye(3) - np.outer(n, n)) + wall ** 2 * np.outer(n, n))
         for c in range(4):
-            values.insert(L(4 * row + c), world[row, c])
+            values.insert(L(4 * row + c), first[row, c])
             graph.add(gtsam.PriorFactorPoint3(L(4 * row + c), world[row, c],
                                               held if anchor[row] else loose))
         if mapped[row]:

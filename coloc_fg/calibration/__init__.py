@@ -16,6 +16,10 @@ with two unknowns: ``X = body_T_eye`` and ``Z = world_T_track``. The methods
 - ``graph``: the factor graph (:mod:`.graph`): ``X`` with a drifting chain for ``Z``, robust
   losses, relocalisations as new segments, the clock offset refined jointly, N users in one
   graph if wanted.
+- ``graph_corners``: markers seen by a headset camera, the graph on the corners themselves
+  (``eye_T_camera``, the alignment and the hand-placed markers, the ``graph``'s clock):
+  :mod:`coloc_fg.aruco.corner_calibration` (it takes detections, not poses, so
+  :func:`calibrate` refuses it).
 
 Modules: :mod:`.result` (names and results), :mod:`.pairing`, :mod:`.hand_eye`,
 :mod:`.graph`, :mod:`.inputs` (a calibration judges its inputs: pairs, tracking, rotation,

@@ -39,6 +39,10 @@ def calibrate(
     recording fits best (:mod:`~coloc_fg.calibration.noise`). Options go to
     :func:`~coloc_fg.calibration.hand_eye.calibrate_pairs`.
     """
+    if method == CalibrationMethod.GRAPH_CORNERS:
+        raise ValueError("graph_corners calibrates from the corners a headset camera saw, not "
+                         "from poses: coloc_fg.aruco.corner_calibration.calibrate_on_corners "
+                         "(an experiment with reference: aruco, aruco.setup: headset_camera)")
     if method == CalibrationMethod.GRAPH:
         return calibrate_users([(track_T_eye, world_T_body)], clock_offset_s,
                                tracked=[tracked], noise=noise)[0]

@@ -26,10 +26,7 @@ def pair_poses(
     Returns (stamps on the headset clock, A (N, 4, 4), B (N, 4, 4)).
     """
     src = track_T_eye.deduplicated()
-    t = as_clock(clock).to_headset(world_T_body.stamps)
-    inside = (t >= src.stamps[0]) & (t <= src.stamps[-1])
-    idx = np.clip(np.searchsorted(src.stamps, t, side="right"), 1, len(src) - 1)
-    inside &= (src.stamps[idx] - src.stamps[idx - 1]) <= max_gap_s
+    t, inside = paired(src, world_T_body.stamps, clock, max_gap_s)
     if inside.sum() < 3:
         raise AssociationError(
             f"only {int(inside.sum())} of {len(world_T_body)} samples of {world_T_body.name} "
@@ -38,6 +35,20 @@ def pair_poses(
         )
     b = src.interpolate(t[inside]).poses
     return t[inside], world_T_body.poses[inside], b
+
+
+def paired(track_T_eye: Trajectory, reference_stamps: FloatArray,
+           clock: ClockModel | float = 0.0, max_gap_s: float = 0.1
+           ) -> tuple[FloatArray, np.ndarray]:
+    """The reference stamps on the headset clock, and which of them :func:`pair_poses` pairs:
+    inside the span of ``track_T_eye`` (its stamps unique: :meth:`Trajectory.deduplicated`),
+    not in a gap of it longer than ``max_gap_s``."""
+    src = track_T_eye
+    t = as_clock(clock).to_headset(np.asarray(reference_stamps, float))
+    inside = (t >= src.stamps[0]) & (t <= src.stamps[-1])
+    idx = np.clip(np.searchsorted(src.stamps, t, side="right"), 1, len(src) - 1)
+    inside &= (src.stamps[idx] - src.stamps[idx - 1]) <= max_gap_s
+    return t, inside
 
 
 def estimate_clock_offset(track_T_eye: Trajectory, world_T_body: Trajectory,

@@ -25,12 +25,20 @@ class CalibrationMethod(enum.StrEnum):
     ANDREFF = "andreff"
     DANIILIDIS = "daniilidis"
     GRAPH = "graph"
+    #: markers seen by a headset camera: the graph on the corners themselves, the markers
+    #: mapped along (:mod:`coloc_fg.aruco.corner_calibration`)
+    GRAPH_CORNERS = "graph_corners"
 
     @property
     def uses_pairs(self) -> bool:
-        """Solved from pose pairs at one clock offset (all but the graph, which takes the
-        trajectories and estimates its own clock offset)."""
-        return self is not CalibrationMethod.GRAPH
+        """Solved from pose pairs at one clock offset (all but the graphs, which take the
+        trajectories and estimate their own clock offset)."""
+        return self not in (CalibrationMethod.GRAPH, CalibrationMethod.GRAPH_CORNERS)
+
+    @property
+    def needs_corners(self) -> bool:
+        """Solved from a headset camera's detected corners, not from poses."""
+        return self is CalibrationMethod.GRAPH_CORNERS
 
 
 @dataclass(frozen=True)

@@ -209,7 +209,8 @@ def _add_calibrate(sub: argparse._SubParsersAction) -> None:
     p.add_argument("mocap", help="mocap (or robot) recording of the body on the headset")
     p.add_argument("--headset-format", required=True, help="e.g. quest-raw")
     p.add_argument("--mocap-format", required=True, help="e.g. rosbag:/my_ur5e/endeffpos")
-    p.add_argument("--method", default="graph", choices=[m.value for m in CalibrationMethod],
+    p.add_argument("--method", default="graph",
+                   choices=[m.value for m in CalibrationMethod if not m.needs_corners],
                    help="calibration method (default: graph, the factor graph)")
     p.add_argument("--clock-offset", type=float, metavar="S",
                    help="mocap clock minus headset clock [s] (default: estimated, with its "

@@ -5,7 +5,10 @@ The clock offset the pair methods use is estimated once per recording (cross-cor
 the same for all of them; the graph estimates its own. With markers as the reference and
 ``calibration.map_markers``, the markers but the anchors are first mapped from all users'
 calibration recordings of the run together, and every pose (the recordings', the run's) is
-solved again on the map.
+solved again on the map. ``graph_corners`` (markers seen by a headset camera) starts from the
+``graph``'s results and solves all users' recordings in one graph of their corners, the
+markers mapped along with ``calibration.map_markers``; when it is the method the sessions
+use, their poses are solved on its map.
 """
 
 from __future__ import annotations
@@ -16,7 +19,8 @@ from typing import NamedTuple
 import numpy as np
 
 from .. import geometry as geo
-from ..aruco.mapping import map_markers
+from ..aruco.corner_calibration import CornerRecording, calibrate_on_corners
+from ..aruco.mapping import MarkerMap, map_markers
 from ..aruco.markers import MarkerLayout
 from ..aruco.stream import relocated
 from ..calibration import (
@@ -68,6 +72,9 @@ def _calibrate_all(cfg: ExperimentConfig, recordings: list[SimUser],
     """Per user, the result of every method."""
     noise = noise_source(cfg, recorded=False)
     joint = None
+    if CalibrationMethod.GRAPH_CORNERS in methods and CalibrationMethod.GRAPH not in methods:
+        methods = [*methods, CalibrationMethod.GRAPH]  # its start
+    methods = [m for m in methods if not m.needs_corners]
     if CalibrationMethod.GRAPH in methods and len(recordings) > 1 \
             and cfg.calibration.shared_clock_offset:
         joint = calibrate_users([(r.headset.track_T_eye, r.reference.trajectory("capture"))
@@ -132,26 +139,51 @@ def _map(cfg: ExperimentConfig, spec: ScenarioSpec, recordings: list[SimUser], s
     camera, planned = model.camera(), model.layout.build()
     found = map_markers([(r.reference.detections, camera) for r in recordings], planned,
                         cfg.calibration.mapping)
-    truth = placed_layout(model, seed)
     rows = [CalibrationRow(cfg.experiment, spec.name, run_id, "room", "mapped", metric,
                            value, unit)
             for metric, value, unit in (("markers_mapped", int(found.mapped.sum()), "1"),
                                         ("mapping_reprojection", found.reprojection_px, "px"))]
-    for row in np.flatnonzero(found.mapped):
-        name = f"marker{planned.ids[row]}"
-        for method, layout in (("planned", planned), ("mapped", found.layout)):
-            miss = geo.inverse(layout.world_T_marker[row]) @ truth.world_T_marker[row]
-            rows += [CalibrationRow(cfg.experiment, spec.name, run_id, name, method, metric,
-                                    value, unit) for metric, value, unit in (
-                ("marker_position_error", float(np.linalg.norm(miss[:3, 3])), "m"),
-                ("marker_rotation_error", float(np.degrees(geo.rotation_angle(miss))), "deg"))]
-        rows.append(CalibrationRow(cfg.experiment, spec.name, run_id, name, "mapped",
-                                   "marker_position_sigma", float(found.position_sigma_m[row]),
-                                   "m"))
+    rows += _marker_rows(cfg, spec, seed, run_id, found, "mapped", with_planned=True)
     moved = [dataclasses.replace(r, reference=relocated(r.reference, found.layout, camera,
                                                         model.pose_limits))
              for r in recordings]
     return moved, found.layout, rows
+
+
+def _marker_rows(cfg: ExperimentConfig, spec: ScenarioSpec, seed: int, run_id: int,
+                 found: MarkerMap, method: str, with_planned: bool = False
+                 ) -> list[CalibrationRow]:
+    """Per mapped marker (the user column names it), its error as ``method`` mapped it (and,
+    ``with_planned``, as planned) and its sigma."""
+    planned, truth = cfg.aruco.layout.build(), placed_layout(cfg.aruco, seed)
+    rows = []
+    for row in np.flatnonzero(found.mapped):
+        name = f"marker{planned.ids[row]}"
+        for name_of, layout in ((("planned", planned),) if with_planned else ()) \
+                + ((method, found.layout),):
+            miss = geo.inverse(layout.world_T_marker[row]) @ truth.world_T_marker[row]
+            rows += [CalibrationRow(cfg.experiment, spec.name, run_id, name, name_of, metric,
+                                    value, unit) for metric, value, unit in (
+                ("marker_position_error", float(np.linalg.norm(miss[:3, 3])), "m"),
+                ("marker_rotation_error", float(np.degrees(geo.rotation_angle(miss))), "deg"))]
+        rows.append(CalibrationRow(cfg.experiment, spec.name, run_id, name, method,
+                                   "marker_position_sigma", float(found.position_sigma_m[row]),
+                                   "m"))
+    return rows
+
+
+def _on_corners(cfg: ExperimentConfig, recordings: list[SimUser],
+                graph: list[CalibrationResult], layout: MarkerLayout | None
+                ) -> tuple[list[CalibrationResult], MarkerMap | None]:
+    """``graph_corners``: every user's recording in one graph of its corners, started from
+    the ``graph``'s results (and the two-step map, ``layout``, if the markers were mapped)."""
+    camera = cfg.aruco.camera()
+    out = calibrate_on_corners(
+        [CornerRecording(r.headset.track_T_eye, r.reference, camera, g)
+         for r, g in zip(recordings, graph, strict=True)], cfg.aruco.layout.build(),
+        cfg.calibration.mapping, map_markers=cfg.calibration.map_markers, start_layout=layout,
+        shared_clock=cfg.calibration.shared_clock_offset)
+    return out.results, out.markers
 
 
 def calibrate_run(cfg: ExperimentConfig, spec: ScenarioSpec, sc: Scenario, seed: int,
@@ -174,6 +206,15 @@ def calibrate_run(cfg: ExperimentConfig, spec: ScenarioSpec, sc: Scenario, seed:
         recordings, layout, rows = _map(cfg, spec, recordings, seed, run_id)
     per_user = _calibrate_all(cfg, recordings, methods) if methods \
         else [{} for _ in recordings]
+    if CalibrationMethod.GRAPH_CORNERS in methods:
+        on_corners, markers = _on_corners(
+            cfg, recordings, [r[CalibrationMethod.GRAPH] for r in per_user], layout)
+        for results, res in zip(per_user, on_corners, strict=True):
+            results[CalibrationMethod.GRAPH_CORNERS] = res
+        if markers is not None:
+            rows += _marker_rows(cfg, spec, seed, run_id, markers, "graph_corners")
+            if chosen_method == CalibrationMethod.GRAPH_CORNERS:
+                layout = markers.layout
     for user, results in zip(sc.users, per_user, strict=True):
         for method, res in results.items():
             if method not in cfg.calibration.compare:

@@ -70,7 +70,8 @@ class Cell:
             one = pa.path_duration(pa.SINGLE_USER_PATHS[spec.motion](1, cfg.walk))
             duration = one * spec.repetitions
         methods = {*cfg.calibration.compare, cfg.calibration.method}
-        calibration = cfg.calibration.duration_s * (5.0 if "graph" in methods else 0.5)
+        graphs = {"graph", "graph_corners"} & set(methods)
+        calibration = cfg.calibration.duration_s * (5.0 * len(graphs) if graphs else 0.5)
         return users * (duration * len(cfg.strategies) + calibration)
 
     @property

@@ -108,8 +108,9 @@ def format_tables(rows: list[Row], calibration_rows: list[CalibrationRow],
 
 def mapping_lines(items: Iterable[tuple[str, str, str, float]]) -> list[str]:
     """The marker mapping's errors per group (a scenario; with a sweep's values), mean and
-    worst over markers and runs, as planned and as mapped, from ``(group, method, metric,
-    value)`` of its calibration rows."""
+    worst over markers and runs, as planned, as mapped and (where it ran) as the
+    ``graph_corners`` calibration mapped them along, from ``(group, method, metric, value)``
+    of its calibration rows."""
     values: dict[tuple[str, str, str], list[float]] = {}
     for group, method, metric, value in items:
         if metric in ("marker_position_error", "marker_rotation_error"):
@@ -122,7 +123,9 @@ def mapping_lines(items: Iterable[tuple[str, str, str, float]]) -> list[str]:
     width = max(12, *(len(g) for g in groups))
     for group in groups:
         cells = []
-        for method in ("planned", "mapped"):
+        for method in ("planned", "mapped", "graph_corners"):
+            if (group, method, "marker_position_error") not in values:
+                continue  # graph_corners maps them along only where it is compared
             pos = np.array(values[(group, method, "marker_position_error")])
             rot = np.array(values[(group, method, "marker_rotation_error")])
             cells.append(f"{method} {1000 * pos.mean():.2f} / {1000 * pos.max():.2f} mm, "

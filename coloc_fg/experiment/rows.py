@@ -5,8 +5,9 @@
 ``calibration.csv``: one row per (scenario, run, user, calibration method, metric):
 ``experiment,scenario,run,user,method,metric,value,unit``. The marker mapping's rows
 (``calibration.map_markers``) name the marker in the user column (``marker12``; ``room``
-for the whole map) and ``planned`` or ``mapped`` as the method: the layout as planned or
-as mapped, against the markers as placed.
+for the whole map) and ``planned``, ``mapped`` or ``graph_corners`` as the method: the layout
+as planned, as mapped, or as the ``graph_corners`` calibration mapped it along with
+``eye_T_camera``, against the markers as placed.
 Values are written with full float precision (``repr``), so reading them back gives the very
 same numbers.
 """

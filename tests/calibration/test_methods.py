@@ -29,7 +29,11 @@ def noisy():
     return simulate("calibration", SimConfig(duration_s=60.0), seed=0).users[0]
 
 
-@pytest.mark.parametrize("method", list(CalibrationMethod))
+#: the methods on poses (``graph_corners`` takes corners: tests/aruco/test_corner_calibration.py)
+ON_POSES = [m for m in CalibrationMethod if not m.needs_corners]
+
+
+@pytest.mark.parametrize("method", ON_POSES)
 def test_noise_free_recovery_is_exact(clean, method):
     res = calibrate(clean.headset.track_T_eye, clean.reference.trajectory(), method,
                     clock_offset_s=0.0)
@@ -48,7 +52,7 @@ TOLERANCE = {"paper": (0.003, 0.1), "shah": (0.01, 0.5), "li": (0.04, 0.5),
              "andreff": (0.025, 0.5), "daniilidis": (0.005, 0.5), "graph": (0.0015, 0.05)}
 
 
-@pytest.mark.parametrize("method", list(CalibrationMethod))
+@pytest.mark.parametrize("method", ON_POSES)
 def test_recovery_with_default_noise_within_stated_tolerance(noisy, method):
     res = calibrate(noisy.headset.track_T_eye, noisy.reference.trajectory(), method,
                     clock_offset_s=0.0)
@@ -69,6 +73,12 @@ def test_clock_offset_is_estimated():
 def test_unknown_method_lists_the_known_ones(clean):
     with pytest.raises(ConfigError, match="known: paper, shah, li"):
         calibrate(clean.headset.track_T_eye, clean.reference.trajectory(), "magic", 0.0)
+
+
+def test_graph_corners_on_poses_is_refused_naming_what_it_takes(clean):
+    with pytest.raises(ValueError, match="graph_corners calibrates from the corners a headset "
+                                         "camera saw.*calibrate_on_corners"):
+        calibrate(clean.headset.track_T_eye, clean.reference.trajectory(), "graph_corners")
 
 
 def test_offset_error_known_case():

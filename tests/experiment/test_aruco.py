@@ -47,6 +47,18 @@ def test_markers_are_mapped_only_from_a_headset_camera(override):
         load_config(ROOT / "configs" / "aruco.yaml", ["calibration.map_markers=true", override])
 
 
+@pytest.mark.parametrize("override, named", [
+    ("calibration.compare=[paper, graph_corners]", "calibration.compare"),
+    ("calibration.method=graph_corners", "calibration.method"),
+])
+@pytest.mark.parametrize("setup", ["reference=mocap", "aruco.setup=room_cameras"])
+def test_graph_corners_only_with_a_headset_camera(override, named, setup):
+    assert load_config(ROOT / "configs" / "aruco.yaml", [override])
+    with pytest.raises(ConfigError, match=f"{named}: graph_corners calibrates from the "
+                       "corners a headset camera saw"):
+        load_config(ROOT / "configs" / "aruco.yaml", [override, setup])
+
+
 def test_a_bad_mapping_setting_names_the_key():
     with pytest.raises(ConfigError, match="calibration.mapping: MappingParams: every must be"):
         load_config(ROOT / "configs" / "aruco.yaml", ["calibration.mapping.every=0"])
@@ -55,13 +67,14 @@ def test_a_bad_mapping_setting_names_the_key():
 def test_hand_placed_markers_are_mapped_before_the_run():
     """Markers 3 cm / 3 degrees off their plan (2 mm off the wall), mapped from SMALL's 30 s
     calibration recordings with a 5 mm wall prior: each within 5 mm (measured: 1.5 mm mean,
-    3.9 mm worst on patrol's one recording; 1.3 / 3.5 mm from multi_user's two), the run's
-    poses solved on the map, smoothed within 1.5 cm; the mapping's rows in calibration.csv
-    and its table."""
+    3.9 mm worst on patrol's one recording; 1.3 / 3.5 mm from multi_user's two), then by
+    graph_corners along with eye_T_camera, on whose map and calibration the run's poses are
+    solved; smoothed within 1.5 cm; the mapping's rows in calibration.csv and its table."""
     cfg = load_config(ROOT / "configs" / "aruco.yaml", [
         *SMALL, "aruco.layout.placement_error_m=0.03", "aruco.layout.placement_error_deg=3",
         "aruco.layout.wall_error_m=0.002", "calibration.mapping.wall_sigma_m=0.005",
-        "calibration.map_markers=true",
+        "calibration.map_markers=true", "calibration.compare=[paper, graph_corners]",
+        "calibration.method=graph_corners",
         "strategies=[{name: threshold}, {name: smoothed}]"])
     result = run_experiment(cfg)
     cal = result.calibration_rows
@@ -77,16 +90,22 @@ def test_hand_placed_markers_are_mapped_before_the_run():
         assert len(mapped) == 52 and mapped.max() < 0.005 and mapped.mean() < 0.002
         assert values("planned", "marker_position_error", scenario).mean() > 0.02
         assert np.all(values("mapped", "marker_position_sigma", scenario) > 0)
+        corners = values("graph_corners", "marker_position_error", scenario)
+        assert len(corners) == 52 and corners.max() < 0.005 and corners.mean() < 0.002
     assert {r.user for r in cal if r.metric == "marker_position_error"} \
         == {f"marker{i}" for i, anchor in zip(planned.ids, planned.anchor, strict=True)
             if not anchor}
     ate = [r.value for r in result.rows if r.strategy == "smoothed" and r.metric == "ate_rmse"]
     assert len(ate) == 3 and max(ate) < 0.015
-    cal_paper = [r.value for r in cal if r.metric == "calib_translation_error"]
-    assert cal_paper and max(cal_paper) < 0.01
+    cal_paper = [r.value for r in cal if r.metric == "calib_translation_error"
+                 and r.method == "paper"]
+    assert len(cal_paper) == 3 and max(cal_paper) < 0.01
+    on_corners = [r.value for r in cal if r.metric == "calib_translation_error"
+                  and r.method == "graph_corners"]
+    assert len(on_corners) == 3 and max(on_corners) < 0.003
     tables = format_tables(result.rows, cal, ["threshold", "smoothed"])
     assert "marker mapping: error of the markers' positions" in tables
-    assert "patrol         52: planned" in tables
+    assert "patrol         52: planned" in tables and "; graph_corners " in tables
 
 
 def test_the_oracle_is_refused_with_markers():
