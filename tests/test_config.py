@@ -56,7 +56,7 @@ def test_resolved_config_round_trips(tmp_path):
      "strategies[0].params: threshold_m must be > 0"),
     ("calibration: {method: magic}\n",
      "calibration.method: expected one of 'paper', 'shah', 'li', 'tsai', 'park', 'horaud', "
-     "'andreff', 'daniilidis', 'graph', 'truth', got 'magic'"),
+     "'andreff', 'daniilidis', 'graph', 'graph_corners', 'truth', got 'magic'"),
     ("calibration: {compare: [truth]}\n", "calibration.compare[0]: expected one of 'paper'"),
     ("strategies:\n  - {name: smoothed, params: {backend: kalman}}\n",
      "strategies[0].params.backend: unknown estimator backend 'kalman'; known: filterpy_kf"),
