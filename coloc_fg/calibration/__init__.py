@@ -17,7 +17,8 @@ with two unknowns: ``X = body_T_eye`` and ``Z = world_T_track``. The methods
   losses, relocalisations as new segments, the clock offset refined jointly, N users in one
   graph if wanted.
 - ``graph_corners``: markers seen by a headset camera, the graph on the corners themselves
-  (``eye_T_camera``, the alignment and the hand-placed markers, the ``graph``'s clock):
+  (``eye_T_camera``, the alignment and the hand-placed markers; the clock searched on the
+  corners, from the ``graph``'s):
   :mod:`coloc_fg.aruco.corner_calibration` (it takes detections, not poses, so
   :func:`calibrate` refuses it).
 
