@@ -30,8 +30,9 @@ paired with, so it is searched first, as the ``graph`` searches its own: the cor
 each recording (one for all with a shared clock), the markers held at the start's map, on
 every third image, solved at three offsets 4 ms apart, and a parabola through its errors,
 moved until its vertex is within half a step of the middle one (:func:`_clock_search`; the
-``graph``'s clock on the poses was 17 ms off on recordings where the corners' error has a
-clear minimum at the truth). Then Levenberg-Marquardt solves the lot at that clock; the
+``graph``'s clock on the poses is 10-20 ms off on some recordings, its ``clock_offset_error``
+in the mapping sweep's ``calibration.csv``). Then Levenberg-Marquardt solves the lot at that
+clock; the
 covariance of ``eye_T_camera`` (and the mapped markers' sigmas) is the marginal at the
 corners' noise as their misses measure it.
 """
