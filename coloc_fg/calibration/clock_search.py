@@ -40,7 +40,11 @@ def refined_clocks(users: list[User], clocks: list[ClockModel], params: BatchPar
     about the new centre, up to ``offset_rounds``. Where the three offsets' parabola has no
     minimum (the start is further off than the error's parabolic bowl: a
     cross-correlation of noisy marker poses can be 5-25 ms off), the search first scans
-    further offsets (:func:`_scan`), and the rounds start again from the lowest.
+    further offsets (:func:`_scan`), and the rounds start again from the lowest. The first
+    round scans them too, and moves there if one of them is lower than the three: the start
+    is where ``body_T_eye`` and the keyframes were solved, and the graph's error can have a
+    dent there however far off it is (a headset camera's recording started 20 ms off: 12.27
+    at the start, 12.47 a step to either side, 8.13 at the true clock).
 
     The (2, 2) covariance of (offset [s], drift [ppm]) is the inverse curvature of the error
     the estimate minimised (gtsam's error is half the whitened squares: a Gaussian's negative
@@ -52,13 +56,18 @@ def refined_clocks(users: list[User], clocks: list[ClockModel], params: BatchPar
     covs: list[np.ndarray] = [np.zeros((2, 2))] * len(users)
     done = [False] * len(users)  # a user's clock once a round moved it little
     rounds = scans = 0
+    first = True  # the first round scans further offsets whatever its parabola
     while rounds < params.offset_rounds:
-        found, found_covs, moved, no_bowl = _round(users, clocks, params, drift, shared)
-        if no_bowl is not None and scans < _MAX_SCANS:
-            clocks = _scan(users, clocks, params, drift, no_bowl)
-            done = [False] * len(users)
-            scans += 1
-            continue
+        found, found_covs, moved, summed, bowl = _round(users, clocks, params, drift, shared)
+        if first or (not bowl and scans < _MAX_SCANS):
+            best = _scan(users, clocks, params, drift, summed)
+            first = False
+            if not bowl or abs(best) > 1.5 * params.offset_step_s:
+                clocks = [c.moved(best, 0.0) for c in clocks]
+                done = [False] * len(users)
+                scans += 1
+                continue
+            # (else the first round's bowl is the lowest: its parabola holds)
         rounds += 1
         for u in range(len(users)):
             if not done[u]:  # (a user already done keeps its clock: as if solved alone)
@@ -70,12 +79,13 @@ def refined_clocks(users: list[User], clocks: list[ClockModel], params: BatchPar
 
 
 def _scan(users: list[User], clocks: list[ClockModel], params: BatchParams,
-          drift: DriftModel, errors: np.ndarray) -> list[ClockModel]:
-    """The clocks moved to the lowest error of offsets at doubling distances on both sides,
-    ``2h, 4h, ...`` up to ``offset_reach_s``, and of ``-h, 0, +h`` (``errors``: the errors
-    there). Both sides, every distance: far from its minimum the error can be bumpy (on the
-    simulated marker recordings a walk downhill from the start stopped in a dent). The users
-    share their clock (or are one): they move together, by their summed error."""
+          drift: DriftModel, errors: np.ndarray) -> float:
+    """How far to move the clocks: to the lowest error of offsets at doubling distances on
+    both sides, ``2h, 4h, ...`` up to ``offset_reach_s``, and of ``-h, 0, +h`` (``errors``:
+    the errors there). Both sides, every distance: far from its minimum the error can be
+    bumpy (on the simulated marker recordings a walk downhill from the start stopped in a
+    dent). The users share their clock (or are one): they move together, by their summed
+    error."""
     h = params.offset_step_s
     offsets, found = [-h, 0.0, h], list(errors)
     step = 2.0 * h
@@ -86,16 +96,15 @@ def _scan(users: list[User], clocks: list[ClockModel], params: BatchParams,
             offsets.append(d)
             found.append(float(_errors([probe], shared=True, total=False)[0, 0]))
         step *= 2.0
-    best = offsets[int(np.argmin(found))]
-    return [c.moved(best, 0.0) for c in clocks]
+    return offsets[int(np.argmin(found))]
 
 
 def _round(users: list[User], clocks: list[ClockModel], params: BatchParams,
            drift: DriftModel, shared: bool
-           ) -> tuple[list[ClockModel], list[np.ndarray], list[float], np.ndarray | None]:
+           ) -> tuple[list[ClockModel], list[np.ndarray], list[float], np.ndarray, bool]:
     """One round of :func:`refined_clocks`: the clocks, covariances, and each user's larger
-    move of its offset and its drift, in steps; and where the three offsets' errors (summed
-    over the users) make no bowl (a parabola without a minimum), those errors (else None)."""
+    move of its offset and its drift, in steps; the three offsets' errors (summed over the
+    users), and whether they make a bowl (a parabola with a minimum)."""
     h = params.offset_step_s
     h_ppm = _drift_step(users, params)
     steps = [(i, 0.0, 4, params.offset_keyframe_s) for i in (-1.0, 0.0, 1.0)]
@@ -120,8 +129,8 @@ def _round(users: list[User], clocks: list[ClockModel], params: BatchParams,
         covs.append(np.diag([var_offset, var_ppm]))
         moved.append(max(abs(d_offset) / h, abs(d_ppm) / (h_ppm or 1.0)))
     summed = _errors(probes[:3], shared=True, total=False)[:, 0]
-    no_bowl = summed if np.isinf(_parabola(np.array([-h, 0.0, h]), summed, 2 * h)[1]) else None
-    return out, covs, moved, no_bowl
+    bowl = not np.isinf(_parabola(np.array([-h, 0.0, h]), summed, 2 * h)[1])
+    return out, covs, moved, summed, bowl
 
 
 def _errors(probes: list[Solution], shared: bool, total: bool) -> np.ndarray:

@@ -4,7 +4,9 @@ the clock offset and the drifting alignment, with marginal covariances of the ca
 The graph (gtsam):
 
 - one unknown ``X = body_T_eye`` shared by the whole recording;
-- a chain of keyframes ``A_k = world_T_track(t_k)`` every ``keyframe_s``, linked by
+- a chain of keyframes ``A_k = world_T_track(t_k)`` every ``keyframe_s`` (a sample on a
+  boundary starts the later one, whatever the rounding of its stamp moved by the clock
+  offset: :func:`~coloc_fg.calibration.keyframes.keyframe_index`), linked by
   ``BetweenFactorPose3`` with the drift covariance (yaw coupled to translation about the eye,
   roll and pitch constant: both frames are gravity-aligned), the first one held level by a
   prior on roll and pitch; where the alignment the samples imply moves the eye by more than
@@ -48,6 +50,7 @@ from ..drift import DriftModel
 from ..trajectory import Trajectory
 from .clock_search import refined_clocks
 from .graph_model import BatchParams, Solution, User, keys, prepare_users, sample_error, solve_users
+from .keyframes import keyframe_index
 from .pairing import estimate_clock_offset
 
 __all__ = ["BatchParams", "BatchResult", "calibrate_graph", "calibrate_users", "sample_error"]
@@ -97,7 +100,7 @@ def _results(users: list[User], clocks: list[ClockModel], covs: list[np.ndarray]
         x = best.values.atPose3(kx).matrix()
         zs = np.array([best.values.atPose3(ka(i)).matrix() for i in range(len(used))])
         keyframe_s = users[u].params.keyframe_s
-        kidx = np.floor((st - st[0]) / keyframe_s).astype(int)
+        kidx = keyframe_index(st, keyframe_s)
         remap = {k: i for i, k in enumerate(used)}
         z_per = zs[[remap[k] for k in kidx]]
         resid = np.linalg.norm((aa @ x)[:, :3, 3] - (z_per @ bb)[:, :3, 3], axis=1)

@@ -20,6 +20,14 @@ class KeyframeParams(Protocol):
     jump_window_s: float  #: ... over this long
 
 
+def keyframe_index(stamps: np.ndarray, keyframe_s: float) -> np.ndarray:
+    """The keyframe each sample falls in. A sample on a keyframe's boundary (to within a
+    millionth of a keyframe) starts the later one: the samples' stamps on the headset clock
+    are the reference's moved by the clock offset, and rounding there must not move a sample
+    between keyframes (the clock search would see the graph's error jump with it)."""
+    return np.floor((stamps - stamps[0]) / keyframe_s + 1e-6).astype(int)
+
+
 def run_medians(values: np.ndarray, bounds: np.ndarray) -> np.ndarray:
     """Median of each run ``values[bounds[i]:bounds[i + 1]]`` (all runs at once)."""
     counts = np.diff(bounds)
@@ -47,7 +55,7 @@ def keyframes(a, b, stamps, params: KeyframeParams, drift: DriftModel, x0) -> Ke
     """Per keyframe (stamps are sorted, so each is one run of samples): the alignment its
     samples imply with the initial offset, by medians (marker swaps do not count), to find
     jumps and to start from; and where the eye was, for the drift's covariance."""
-    kidx = np.floor((stamps - stamps[0]) / params.keyframe_s).astype(int)
+    kidx = keyframe_index(stamps, params.keyframe_s)
     used = np.unique(kidx)
     # the yaw comes first, then every sample's translation with that one yaw: a sample's yaw
     # noise swings its own translation by the lever of the eye's distance from the tracking
