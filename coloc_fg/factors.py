@@ -31,6 +31,16 @@ def robust_weights(loss: RobustLoss, whitened_norm: np.ndarray) -> np.ndarray:
     return 1.0 / (1.0 + (n / k) ** 2)
 
 
+def robust_loss(loss: RobustLoss, whitened_norm: np.ndarray) -> np.ndarray:
+    """What gtsam's M-estimator for ``loss`` counts errors of these whitened norms as (a
+    factor's share of the graph's error; a Gaussian's is half the square)."""
+    k = _SCALE[RobustLoss(loss)]
+    n = np.abs(np.asarray(whitened_norm, dtype=float))
+    if loss == RobustLoss.HUBER:
+        return np.where(n <= k, 0.5 * n * n, k * (n - 0.5 * k))
+    return k * k * np.log1p(n * n / (k * k)) * 0.5
+
+
 def robust_noise(loss: RobustLoss, covariance_or_sigmas: np.ndarray):
     """A gtsam robust noise model: ``loss`` on a Gaussian of the given covariance (a matrix)
     or sigmas (a vector)."""

@@ -163,11 +163,12 @@ def log(poses: ArrayLike) -> FloatArray:
     theta = np.linalg.norm(omega, axis=-1)
     small = theta < 1e-5
     t = np.where(small, 1.0, theta)
-    # V^-1 = I - 1/2 [w] + c [w]^2
+    # V^-1 = I - 1/2 [w] + c [w]^2, c = (1 - (t/2) cot(t/2)) / t^2 (as gtsam writes it: the
+    # form t sin t / (2 (1 - cos t)) of the same ratio loses digits to 1 - cos t at small t)
     c = np.where(
         small,
         1.0 / 12.0 + theta**2 / 720.0,
-        (1.0 - (t * np.sin(t)) / (2.0 * (1.0 - np.cos(t)))) / t**2,
+        (1.0 - 0.5 * t / np.tan(0.5 * t)) / t**2,
     )
     w = skew(omega)
     v_inv = np.eye(3) - 0.5 * w + c[..., None, None] * (w @ w)

@@ -23,7 +23,9 @@ The graph (gtsam):
   headset's white noise, and the drift within the keyframe from the drift model.
 
 gtsam's optimisers slow down badly with many Python factors on many keys (shared/notes), so the
-graph is solved by Gauss-Newton on ``graph.linearize`` directly, and a recording with more than
+samples' factors are evaluated on numpy stacks (:mod:`.sample_factors`: one gtsam
+``JacobianFactor`` per keyframe at each linearisation), the graph is solved by Gauss-Newton on
+its linearisation directly, and a recording with more than
 ``max_samples`` mocap samples uses an even subset (neighbouring samples 10 ms apart carry
 nearly the same information; the cost grows with the factor count). The clock offset enters
 through which headset pose each sample is paired with, so it is estimated by an alternating
@@ -49,9 +51,10 @@ from ..clock import ClockModel, as_clock
 from ..drift import DriftModel
 from ..trajectory import Trajectory
 from .clock_search import refined_clocks
-from .graph_model import BatchParams, Solution, User, keys, prepare_users, sample_error, solve_users
+from .graph_model import BatchParams, Solution, User, keys, prepare_users, solve_users
 from .keyframes import keyframe_index
 from .pairing import estimate_clock_offset
+from .sample_factors import sample_error
 
 __all__ = ["BatchParams", "BatchResult", "calibrate_graph", "calibrate_users", "sample_error"]
 
@@ -93,7 +96,7 @@ def _results(users: list[User], clocks: list[ClockModel], covs: list[np.ndarray]
              best: Solution) -> list[BatchResult]:
     import gtsam
 
-    marginals = gtsam.Marginals(best.graph, best.values)
+    marginals = gtsam.Marginals(best.graph.linearize(best.values), best.values)
     results = []
     for u, (used, (st, aa, bb), breaks) in enumerate(best.users):
         kx, ka = keys(u)

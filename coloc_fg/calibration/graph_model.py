@@ -10,11 +10,12 @@ import numpy as np
 
 from ..clock import ClockModel
 from ..drift import DriftModel
-from ..factors import RobustLoss, robust_noise
+from ..factors import RobustLoss
 from ..trajectory import Trajectory
 from .hand_eye import calibrate_pairs
 from .keyframes import keyframes
 from .pairing import pair_poses
+from .sample_factors import CalibrationGraph, SampleFactors
 
 
 @dataclass(frozen=True)
@@ -107,19 +108,6 @@ def _sample_covariance(params: BatchParams, body_T_eye: np.ndarray) -> np.ndarra
     return ad @ body @ ad.T + eye
 
 
-def sample_error(a, x, w, b, jacobians=None):
-    """The residual of one sample, ``Log((A B)^-1 W X)``, for gtsam Pose3s ``A`` (the
-    alignment keyframe), ``X`` (``body_T_eye``), ``W`` (``world_T_body``) and ``B``
-    (``track_T_eye``). With ``jacobians`` (a list of two), also its Jacobians with respect to
-    ``A`` and ``X``: ``-Ad((B T)^-1)`` and the identity, ``T = (A B)^-1 W X``, first order in
-    the residual (exact where it is zero)."""
-    t = a.compose(b).inverse().compose(w).compose(x)
-    if jacobians is not None:
-        jacobians[0] = -(b.compose(t)).inverse().AdjointMap()
-        jacobians[1] = np.eye(6)
-    return type(t).Logmap(t)  # gtsam.Pose3.Logmap, without importing gtsam here
-
-
 def _build(a, b, stamps, params: BatchParams, drift: DriftModel, x0,
            init: dict[int, np.ndarray] | None = None, user: int = 0, fixed: bool = False):
     """The graph of one user's paired samples; ``init`` optionally starts keyframes (by
@@ -136,21 +124,11 @@ def _build(a, b, stamps, params: BatchParams, drift: DriftModel, x0,
         graph.add(gtsam.PriorFactorPose3(kx, gtsam.Pose3(x0),
                                          gtsam.noiseModel.Isotropic.Sigma(6, 1e-7)))
     sample_cov = _sample_covariance(params, x0)
-
-    def factor(w: np.ndarray, bj: np.ndarray, key_a: int, noise):
-        w_p, b_p = gtsam.Pose3(w), gtsam.Pose3(bj)
-
-        def error(this, vals, jac):
-            return sample_error(vals.atPose3(key_a), vals.atPose3(kx), w_p, b_p, jac)
-
-        return gtsam.CustomFactor(noise, [key_a, kx], error)
-
     kf = keyframes(a, b, stamps, params, drift, x0)
-    for i in range(len(kf.used)):
-        noise = robust_noise(params.robust, sample_cov + np.diag(np.r_[np.zeros(3),
-                                                                      kf.within[i]]))
-        for j in range(kf.bounds[i], kf.bounds[i + 1]):
-            graph.add(factor(a[j], b[j], ka(i), noise))
+    sqrt_info = np.array([gtsam.noiseModel.Gaussian.Covariance(
+        sample_cov + np.diag(np.r_[np.zeros(3), within])).R() for within in kf.within])
+    samples = SampleFactors(kx, np.array([ka(i) for i in range(len(kf.used))], dtype=np.int64),
+                            kf.bounds, np.asarray(a), np.asarray(b), sqrt_info, params.robust)
     init = init or {}
     lvl = np.radians(params.level_sigma_deg)
     level_prior = gtsam.noiseModel.Diagonal.Sigmas(np.array([lvl, lvl, 10.0, 10.0, 10.0, 10.0]))
@@ -165,7 +143,7 @@ def _build(a, b, stamps, params: BatchParams, drift: DriftModel, x0,
         cov = drift.covariance_tangent(dt, ds, kf.cams[i], tilt)
         graph.add(gtsam.BetweenFactorPose3(ka(i - 1), ka(i), gtsam.Pose3(),
                                            gtsam.noiseModel.Gaussian.Covariance(cov)))
-    return graph, values, kf.used, int(kf.jumps.sum())
+    return CalibrationGraph(graph, [samples]), values, kf.used, int(kf.jumps.sum())
 
 
 def _solve(graph, values, max_iterations: int, tolerance: float):
@@ -197,7 +175,7 @@ class User:
 @dataclass
 class Solution:
     per_user_error: list[float]  #: each user's share of the graph's error, per sample
-    graph: object
+    graph: CalibrationGraph
     values: object
     users: list[tuple]  #: per user: (keyframe indices used, (stamps, a, b), breaks)
 
@@ -232,8 +210,7 @@ def solve_users(users: list[User], offsets: list[ClockModel], params: BatchParam
     replaces the keyframe length (if longer)."""
     import gtsam
 
-    graph, values, parts, subgraphs, counts = (gtsam.NonlinearFactorGraph(), gtsam.Values(),
-                                               [], [], [])
+    values, parts, subgraphs, counts = gtsam.Values(), [], [], []
     for u, (user, d) in enumerate(zip(users, offsets, strict=True)):
         p = user.params
         if loose:
@@ -251,11 +228,11 @@ def solve_users(users: list[User], offsets: list[ClockModel], params: BatchParam
                     for i, k in enumerate(start.users[u][0])}
         g, v, used, breaks = _build(aa, bb, st, p, drift, user.x, init, user=u,
                                     fixed=user.fixed)
-        graph.push_back(g)
         values.insert(v)
         parts.append((used, (st, aa, bb), breaks))
         subgraphs.append(g)
         counts.append(len(aa))
+    graph = subgraphs[0] if len(subgraphs) == 1 else CalibrationGraph.joined(subgraphs)
     values, err = _solve(graph, values, iterations or params.max_iterations, params.tolerance)
     # one user's share is the whole (no second pass over the factors)
     shares = [err / counts[0]] if len(users) == 1 else [

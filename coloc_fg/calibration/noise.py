@@ -33,6 +33,7 @@ from ..drift import DriftModel
 from ..trajectory import Trajectory
 from .graph_model import BatchParams, prepare_users, solve_users
 from .pairing import pair_poses
+from .sample_factors import CalibrationGraph
 
 #: what each component scales: BatchParams fields, and "drift" (the drift model's sigmas)
 COMPONENTS: tuple[tuple[str, ...], ...] = (
@@ -108,20 +109,25 @@ def scaled_params(params: BatchParams, drift: DriftModel, scales: np.ndarray) ->
 ROBUST_SCALE = 100.0
 
 
-def _gaussian_terms(graph, values) -> float:
+def _gaussian_terms(graph: CalibrationGraph, values) -> float:
     """Sum over the graph's factors of ``r' S^-1 r + log det S`` with each factor's Gaussian
     covariance (the robust loss's model underneath: gtsam applies Huber to the whitened
     norm of the whole residual, so its error is linear for most 6-D samples and would bias
     the noise low), each square softened for outliers (:data:`ROBUST_SCALE`)."""
     total = 0.0
-    for i in range(graph.size()):
-        factor = graph.at(i)
+    others = graph.others
+    for i in range(others.size()):
+        factor = others.at(i)
         model = factor.noiseModel()
         if hasattr(model, "noise"):  # gtsam.noiseModel.Robust
             model = model.noise()
         white = model.whiten(factor.unwhitenedError(values))
         total += ROBUST_SCALE * float(np.log1p(float(white @ white) / ROBUST_SCALE))
         total -= 2.0 * float(np.sum(np.log(np.abs(np.diag(model.R())))))
+    for samples in graph.samples:
+        squares = samples.whitened_squares(values)
+        total += float(np.sum(ROBUST_SCALE * np.log1p(squares / ROBUST_SCALE)))
+        total -= 2.0 * samples.log_det_sqrt_info()
     return total
 
 
