@@ -29,12 +29,11 @@ two-step map's markers). The clock offset enters through which headset pose each
 paired with, so it is searched first, as the ``graph`` searches its own: the corner graph of
 each recording (one for all with a shared clock), the markers held at the start's map, on
 every third image, solved at three offsets 4 ms apart, and a parabola through its errors,
-moved until its vertex is within half a step of the middle one (:func:`_clock_search`; the
-``graph``'s clock on the poses is 10-20 ms off on some recordings, its ``clock_offset_error``
-in the mapping sweep's ``calibration.csv``). Then Levenberg-Marquardt solves the lot at that
-clock; the
-covariance of ``eye_T_camera`` (and the mapped markers' sigmas) is the marginal at the
-corners' noise as their misses measure it.
+moved until its vertex is within half a step of the middle one (:func:`_clock_search`: the
+start, the ``graph``'s clock on the poses, was 10-20 ms off on some of the mapping sweep's
+recordings until the graph's keyframes were made rounding-proof). Then Levenberg-Marquardt
+solves the lot at that clock; the covariance of ``eye_T_camera`` (and the mapped markers'
+sigmas) is the marginal at the corners' noise as their misses measure it.
 """
 
 from __future__ import annotations

@@ -30,7 +30,7 @@ def _band(nees: list[float], dof: int) -> bool:
 def test_nees_of_body_T_eye_in_its_band():
     """Eight 60 s recordings (seeds 0-7, the default noise and walk, the mocap clock 137 ms
     ahead): the mean NEES of the 6-DoF body_T_eye error lies in its band (4.4 in 3.8-8.6).
-    (The clock offset's is 5.3 on these, above its band: see the README.)"""
+    (The clock offset's is 5.5 on these, above its band: see the README.)"""
     cfg = SimConfig(duration_s=60.0, mocap=MocapModel(clock_offset_s=0.137))
     pose = []
     for seed in range(8):
