@@ -43,8 +43,8 @@ def refined_clocks(users: list[User], clocks: list[ClockModel], params: BatchPar
     further offsets (:func:`_scan`), and the rounds start again from the lowest. The first
     round scans them too, and moves there if one of them is lower than the three: the start
     is where ``body_T_eye`` and the keyframes were solved, and the graph's error can have a
-    dent there however far off it is (a headset camera's recording started 20 ms off: 12.27
-    at the start, 12.47 a step to either side, 8.13 at the true clock).
+    dent there however far off it is (a headset camera's recording started 20 ms off, in
+    ``tests/calibration/test_graph.py``).
 
     The (2, 2) covariance of (offset [s], drift [ppm]) is the inverse curvature of the error
     the estimate minimised (gtsam's error is half the whitened squares: a Gaussian's negative

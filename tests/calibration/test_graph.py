@@ -124,8 +124,8 @@ def test_sample_factor_jacobians_match_numerical_derivatives(residual):
 def test_a_clock_search_started_far_off_finds_the_clock(monkeypatch, start_ms):
     """A headset camera's 60 s calibration recording, the search started 20-25 ms off (as a
     cross-correlation of noisy marker poses can be), where the three offsets' parabola can be
-    no bowl, or a dent at the start (20 ms late: 12.27 there, 12.47 a step to either side, 8.13
-    at the truth): the scan of further offsets finds the clock within 1 ms and
+    no bowl, or a dent at the start (20 ms late: the error lower there than a step to either
+    side): the scan of further offsets finds the clock within 1 ms and
     ``eye_T_camera`` within 2 mm / 0.2 degrees; with the scan reaching no further than the
     three offsets (``offset_reach_s`` below its first step) the clock stays more than 5 ms
     off."""
