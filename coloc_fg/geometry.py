@@ -27,7 +27,10 @@ def make_pose(rotation: ArrayLike, translation: ArrayLike) -> FloatArray:
     """Stack rotation matrices (..., 3, 3) and translations (..., 3) into poses (..., 4, 4)."""
     rotation = np.asarray(rotation, dtype=float)
     translation = np.asarray(translation, dtype=float)
-    shape = np.broadcast_shapes(rotation.shape[:-2], translation.shape[:-1])
+    if rotation.ndim == 2 and translation.ndim == 1:  # one pose: no broadcasting to work out
+        shape: tuple[int, ...] = ()
+    else:
+        shape = np.broadcast_shapes(rotation.shape[:-2], translation.shape[:-1])
     poses = np.empty((*shape, 4, 4))
     poses[..., :3, :3] = rotation
     poses[..., :3, 3] = translation

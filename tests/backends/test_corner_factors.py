@@ -136,7 +136,7 @@ def _replay(backend, user, body_T_eye, clock_offset_s):
     hs, samples = user.headset, user.reference.samples(body_T_eye)
     backend.reset(body_T_eye, clock_offset_s)
     counts = np.searchsorted(samples.arrival_stamps, hs.track_T_eye.stamps, side="right")
-    errors, prev = [], 0
+    positions, stamps, prev = [], [], 0
     for k, count in enumerate(counts):
         backend.add_frame(float(hs.track_T_eye.stamps[k]), hs.track_T_eye.poses[k])
         for j in range(prev, count):
@@ -147,9 +147,13 @@ def _replay(backend, user, body_T_eye, clock_offset_s):
         prev = count
         est, last = backend.estimate(), backend.status().last_t
         if est is not None and last > 5.0:
-            truth = hs.world_T_track.interpolate(np.array([last])).poses[0]
-            errors.append(np.linalg.norm(est[:3, 3] - truth[:3, 3]))
-    return np.array(errors)
+            positions.append(est[:3, 3])
+            stamps.append(last)
+    if not stamps:
+        return np.zeros(0)
+    # the truth at every instant at once (one interpolation per frame took over half the time)
+    truth = hs.world_T_track.interpolate(np.array(stamps)).poses[:, :3, 3]
+    return np.linalg.norm(np.array(positions) - truth, axis=1)
 
 
 def _miscalibrated(user, tilt_deg: float):
