@@ -158,13 +158,14 @@ def test_a_failing_point_is_recorded_and_resume_reruns_it(tmp_path):
                          ids=lambda p: p.stem)
 def test_the_example_sweeps_load(path):
     """Ten seeds, so that compare can find a difference; mocap against markers
-    (reference.yaml), the hand-placed markers (mapping.yaml), the weighing of marker poses
-    (pose_noise.yaml) and the room cameras' calibration (room_calibration.yaml) the three of
-    their ArUco configs, the README's tables."""
+    (reference.yaml), the hand-placed markers (mapping.yaml, and its graph calibrations alone,
+    mapping_corners.yaml), the weighing of marker poses (pose_noise.yaml) and the room
+    cameras' calibration (room_calibration.yaml) the three of their ArUco configs, the
+    README's tables."""
     sweep = load_sweep(path)
     assert len(sweep.points) >= 2 and sweep.keys
-    seeds = ([0, 1, 2] if path.stem in ("reference", "mapping", "pose_noise",
-                                         "room_calibration")
+    seeds = ([0, 1, 2] if path.stem in ("reference", "mapping", "mapping_corners",
+                                         "pose_noise", "room_calibration")
              else list(range(10)))
     assert all(p.config.seeds == seeds for p in sweep.points)
 
