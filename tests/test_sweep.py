@@ -2,6 +2,7 @@
 worker count), a failing point recorded without stopping the sweep, --resume."""
 
 import csv
+import dataclasses
 import subprocess
 import sys
 from pathlib import Path
@@ -168,6 +169,23 @@ def test_the_example_sweeps_load(path):
                                          "pose_noise", "room_calibration")
              else list(range(10)))
     assert all(p.config.seeds == seeds for p in sweep.points)
+
+
+def test_the_mapping_sweeps_graph_half_is_its_mapped_half():
+    """configs/sweeps/mapping_corners.yaml repeats mapping.yaml's settings: each of its points
+    is one of mapping.yaml's mapped points, in order, but for the calibrations compared and
+    the strategies (so that the README's two sets of figures are of the same runs)."""
+    sweeps = ROOT / "configs" / "sweeps"
+    mapped = [p.config for p in load_sweep(sweeps / "mapping.yaml").points
+              if p.config.calibration.map_markers]
+    graphs = [p.config for p in load_sweep(sweeps / "mapping_corners.yaml").points]
+    assert len(graphs) == len(mapped) == 3
+    for full, alone in zip(mapped, graphs, strict=True):
+        assert [str(m) for m in alone.calibration.compare] == ["graph", "graph_corners"]
+        assert [s.column for s in alone.strategies] == ["threshold"]
+        assert dataclasses.replace(full, strategies=alone.strategies, calibration=dataclasses
+                                   .replace(full.calibration,
+                                            compare=alone.calibration.compare)) == alone
 
 
 def test_the_mismatch_study_moves_one_thing_at_a_time():

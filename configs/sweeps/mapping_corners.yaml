@@ -2,7 +2,8 @@
 # graph on the poses and by graph_corners on the corners (which maps the markers again along),
 # for the markers 1, 3 and 10 cm / degrees off their plan (2 mm off the wall), each run's
 # calibration recordings mapped with a 5 mm wall prior. The calibrations depend on no
-# strategy: threshold alone keeps the run short.
+# strategy: threshold alone keeps the run short. The rest of the settings are mapping.yaml's
+# (tests/test_sweep.py holds the two in step).
 #   coloc-fg sweep configs/sweeps/mapping_corners.yaml --out results/mapping_corners
 base: ../aruco.yaml
 set: ["figures=false", "sharing.compare=[]", "aruco.layout.wall_error_m=0.002",
