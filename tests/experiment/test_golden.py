@@ -1,7 +1,8 @@
 """The built-in defaults give the same results, row for row, as the stored ones (made by the
 code before the architecture refactor; see tests/data/default_run/README.md): every field
 identical but the numbers, which on another processor can differ in their eighth digit (its
-BLAS kernels sum in another order), so within 1e-6 relative."""
+BLAS kernels sum in another order), so within 1e-6 relative. The figures are left out: they
+are drawn from the results and change none (tests/experiment/test_figures.py draws them)."""
 
 import csv
 import importlib.metadata
@@ -28,7 +29,8 @@ def _versions() -> str:
 def test_default_run_is_identical_row_for_row(tmp_path):
     out = tmp_path / "out"
     proc = subprocess.run([sys.executable, "-m", "coloc_fg.cli", "run", "--out", str(out),
-                           "--quiet"], capture_output=True, text=True, timeout=1200, cwd=ROOT)
+                           "--quiet", "--set", "figures=false"], capture_output=True, text=True,
+                          timeout=1200, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
     for name in ("results.csv", "calibration.csv"):
         want, got = _rows(GOLDEN / name), _rows(out / name)
