@@ -160,13 +160,13 @@ def test_a_failing_point_is_recorded_and_resume_reruns_it(tmp_path):
 def test_the_example_sweeps_load(path):
     """Ten seeds, so that compare can find a difference; mocap against markers
     (reference.yaml), the hand-placed markers (mapping.yaml, and its graph calibrations alone,
-    mapping_corners.yaml), the weighing of marker poses (pose_noise.yaml) and the room
-    cameras' calibration (room_calibration.yaml) the three of their ArUco configs, the
-    README's tables."""
+    mapping_corners.yaml), the weighing of marker poses (pose_noise.yaml) and of corners
+    (corner_sigma.yaml) and the room cameras' calibration (room_calibration.yaml) the three
+    of their ArUco configs, the README's tables."""
     sweep = load_sweep(path)
     assert len(sweep.points) >= 2 and sweep.keys
     seeds = ([0, 1, 2] if path.stem in ("reference", "mapping", "mapping_corners",
-                                         "pose_noise", "room_calibration")
+                                         "pose_noise", "room_calibration", "corner_sigma")
              else list(range(10)))
     assert all(p.config.seeds == seeds for p in sweep.points)
 
