@@ -4,8 +4,9 @@ configs/aruco.yaml in the fast mode against the same run on mocap (goal: at most
 each mode, how far its poses are off the truth (median and worst); the detection stage alone
 in each mode (rendering and OpenCV's detector, or the model of it) against the rest of a
 frame, the same in both (the motion and the headset, each image's PnP and its covariance,
-the stream: the fast mode's seconds a frame less its detection's); and what each strategy
-adds to the run on markers (the run with that strategy alone, the same simulation).
+the stream: the fast mode's seconds a frame less its detection's; the stage is each mode's
+best of three timings on the run's first 600 images); and what each strategy adds to the run
+on markers (the run with that strategy alone, the same simulation).
 
     python benchmarks/aruco.py [--json] [--scenario patrol] [--seconds 60] [--config FILE]
 
@@ -54,24 +55,32 @@ def _pose_errors_mm(user) -> np.ndarray:
     return 1000 * np.linalg.norm(ref.world_T_body[m][:, :3, 3] - truth[:, :3, 3], axis=1)
 
 
-def _detection_stage_s(aruco, user) -> dict[str, float]:
-    """Seconds per image of each mode's detector alone on the user's headset camera images
-    (the true camera poses at the reference's captures, blurred over the exposure)."""
+def _detection_stage_s(aruco, user, images: int = 600, repeats: int = 3) -> dict[str, float]:
+    """Seconds per image of each mode's detector alone on the user's first ``images`` headset
+    camera images (the true camera poses at the reference's captures, blurred over the
+    exposure): the best of ``repeats`` timings of each mode (the machine's noise only adds)."""
     camera, layout = aruco.camera(), aruco.layout.build()
     eye_T_camera = geo.inverse(user.truth.body_T_eye)
     truth = user.truth.world_T_eye
-    capture = user.reference.capture_stamps
+    capture = user.reference.capture_stamps[:images]
     half = aruco.exposure_ms / 2000.0
     camera_T_world = [geo.inverse(truth.interpolate(np.clip(t, truth.stamps[0], truth.stamps[-1]))
                                   .poses @ eye_T_camera)
                       for t in (capture, capture - half, capture + half)]
     motion = image_motion(camera, layout, camera_T_world[1], camera_T_world[2])
+
+    def detect(detector: SimDetector) -> None:
+        # the rendered mode's images on their own generators, spawned as the simulation
+        # does (timed: a part of its stage); the fast mode takes none
+        rng = np.random.default_rng(0)
+        detector.detect_frames(camera_T_world[0], motion, rng, rng.spawn(len(capture))
+                               if detector.mode == "rendered" else None)
+
     seconds = {}
     for mode in ("rendered", "fast"):
         detector = SimDetector(mode, camera, layout, aruco.detection, aruco.pixel_noise)
-        rng = np.random.default_rng(0)
-        seconds[mode] = _time(lambda d=detector, r=rng: d.detect_frames(
-            camera_T_world[0], motion, r, r.spawn(len(capture)))) / len(capture)
+        seconds[mode] = min(_time(lambda d=detector: detect(d))
+                            for _ in range(repeats)) / len(capture)
     return seconds
 
 

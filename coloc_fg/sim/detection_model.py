@@ -109,32 +109,61 @@ class Projected:
     inside: np.ndarray  #: (K,) every corner inside the image (3 px from its border)
 
 
-def _project_frames(camera: Camera, layout: MarkerLayout, camera_T_world: FloatArray
-                    ) -> tuple[np.ndarray, Projected]:
-    """The layout's markers that face each camera pose (N, 4, 4) and lie in front of it:
-    ``(frame, projected)``, ``frame`` (K,) each one's pose and ``projected`` them all, frame
-    after frame (the markers of one frame in the layout's order)."""
+def _in_front(layout: MarkerLayout, camera_T_world: FloatArray
+              ) -> tuple[np.ndarray, np.ndarray, FloatArray, FloatArray]:
+    """The layout's markers that face each camera pose (N, 4, 4) and lie in front of it,
+    frame after frame (the markers of one frame in the layout's order): ``(frame, rows,
+    points, cos)``, each one's pose (K,), its row of the layout (K,), its corners in the
+    camera frame (K, 4, 3) [m] and the cosine of the angle it is seen at (K,)."""
     corners = layout.world_corners()
+    centres = layout.world_T_marker[:, :3, 3]
     normals = layout.world_T_marker[:, :3, 2]
-    pts = geo.transform_points(camera_T_world[:, None, None], corners[None])  # (N, M, 4, 3)
-    to_camera = geo.inverse(camera_T_world)[:, None, :3, 3] - layout.world_T_marker[:, :3, 3]
+    to_camera = geo.inverse(camera_T_world)[:, None, :3, 3] - centres
     cos = np.einsum("nmj,mj->nm", to_camera, normals) / np.linalg.norm(to_camera, axis=2)
-    frame, rows = np.nonzero(np.all(pts[..., 2] > 0.05, axis=2) & (cos > 0.05))
-    px = camera.project(pts[frame, rows]) if len(rows) else np.zeros((0, 4, 2))
+    # no corner is deeper than its marker's centre by more than ``reach``: a marker whose
+    # centre is less deep than 0.05 - reach has a corner behind 0.05 and is not transformed
+    depth = camera_T_world[:, None, 2, :3] @ centres.T + camera_T_world[:, 2, 3, None, None]
+    reach = np.linalg.norm(corners - centres[:, None], axis=2).max()
+    frame, rows = np.nonzero((cos > 0.05) & (depth[:, 0] > 0.05 - reach - 1e-9))
+    pts = geo.transform_points(camera_T_world[frame, None], corners[rows])  # (K, 4, 3)
+    front = np.all(pts[..., 2] > 0.05, axis=1)
+    frame, rows = frame[front], rows[front]
+    return frame, rows, pts[front], cos[frame, rows]
+
+
+def _image(camera: Camera, rows: np.ndarray, points: FloatArray, cos: FloatArray
+           ) -> Projected:
+    """The markers (rows of the layout) whose corners are ``points`` (K, 4, 3) in the camera
+    frame, seen at ``cos``, as the camera images them."""
+    px = camera.project(points) if len(rows) else np.zeros((0, 4, 2))
     edges = np.linalg.norm(np.roll(px, -1, axis=1) - px, axis=2)
     w, h = camera.width, camera.height
     inside = np.all((px[..., 0] >= 3) & (px[..., 0] <= w - 4) & (px[..., 1] >= 3)
                     & (px[..., 1] <= h - 4), axis=1)
-    c = cos[frame, rows]
-    return frame, Projected(rows, px, edges.mean(axis=1),
-                            np.sqrt(np.maximum(1.0 - c ** 2, 0.0)) / np.maximum(c, 1e-3),
-                            inside)
+    return Projected(rows, px, edges.mean(axis=1),
+                     np.sqrt(np.maximum(1.0 - cos ** 2, 0.0)) / np.maximum(cos, 1e-3), inside)
+
+
+def _may_be_inside(camera: Camera, points: FloatArray) -> np.ndarray:
+    """(K,) False for the markers (corners ``points`` (K, 4, 3) in the camera frame) that
+    cannot have all four corners inside the image. Without lens distortion the projection
+    is projective: a marker's centre, where its diagonals cross, is imaged inside its convex
+    quad, so a centre 1 px outside the image's inner border rules the marker out; with
+    distortion no marker is ruled out."""
+    if np.any(camera.distortion):
+        return np.ones(len(points), bool)
+    centre = points.mean(axis=1)
+    k = camera.camera_matrix
+    u = k[0, 0] * centre[:, 0] / centre[:, 2] + k[0, 2]
+    v = k[1, 1] * centre[:, 1] / centre[:, 2] + k[1, 2]
+    return (u >= 2) & (u <= camera.width - 3) & (v >= 2) & (v <= camera.height - 3)
 
 
 def project_layout(camera: Camera, layout: MarkerLayout, camera_T_world: FloatArray
                    ) -> Projected:
     """The layout's markers that face the camera and lie in front of it, projected."""
-    return _project_frames(camera, layout, np.asarray(camera_T_world, float)[None])[1]
+    _, rows, points, cos = _in_front(layout, np.asarray(camera_T_world, float)[None])
+    return _image(camera, rows, points, cos)
 
 
 def image_motion(camera: Camera, layout: MarkerLayout, start: FloatArray, end: FloatArray
@@ -170,7 +199,9 @@ def split_affine(corners: FloatArray, errors: FloatArray) -> tuple[FloatArray, F
 
 
 class FastDetector:
-    """The detection model applied to a layout's projected corners."""
+    """The detection model applied to a layout's projected corners. Every marker in front of
+    the camera takes its draws; only those that can be in the image are projected, and only
+    those found get their corner noise."""
 
     #: camera poses projected at once (bounds the memory of a long run's frames)
     CHUNK = 512
@@ -197,28 +228,37 @@ class FastDetector:
 
     def _detect_chunk(self, camera_T_world: FloatArray, motion_px: FloatArray,
                       rng: np.random.Generator) -> list[Detections]:
-        frame, p = _project_frames(self.camera, self.layout, camera_T_world)
+        frame, rows, points, cos = _in_front(self.layout, camera_T_world)
         counts = np.bincount(frame, minlength=len(camera_T_world))
-        draws = [[], [], [], [], []]  # each frame's, in the order it takes them
-        for k in counts[counts > 0]:
-            draws[0].append(rng.uniform(size=k))
-            draws[1].append(rng.normal(size=(k, 4, 2)))
-            draws[2].append(rng.uniform(size=k))
+        # each frame's draws, in the order it takes them, for every marker in front (in the
+        # image or not); in flat sizes, by the calls that give the same values with less
+        # overhead
+        draws = [[], [], [], [], []]
+        for k in counts[counts > 0].tolist():
+            draws[0].append(rng.random(k))  # uniform(size=k)'s values
+            draws[1].append(rng.standard_normal(8 * k))  # normal(size=(k, 4, 2))'s
+            draws[2].append(rng.random(k))
             draws[3].append(rng.integers(0, 4, k))
-            draws[4].append(rng.normal(0.0, self.model.wrong_sigma_px, (k, 2)))
+            draws[4].append(self.model.wrong_sigma_px * rng.standard_normal(2 * k))
         if not len(frame):
             return [Detections.empty() for _ in counts]
         found_u, normal, wrong_u, which, run_off = (np.concatenate(d) for d in draws)
-        blur = np.hypot(*motion_px[frame, p.rows].T)
-        found = found_u < self.model.probability(p.side, p.tan_theta, blur) * p.inside
-        sigma = self.model.corner_sigma(p.side, p.tan_theta, blur)
-        affine, projective = split_affine(p.corners, normal)
+        # only a marker inside the image can be found: the others are not projected
+        seen = np.flatnonzero(_may_be_inside(self.camera, points))
+        p = _image(self.camera, rows[seen], points[seen], cos[seen])
+        blur = np.hypot(*motion_px[frame[seen], p.rows].T)
+        hit = found_u[seen] < self.model.probability(p.side, p.tan_theta, blur) * p.inside
+        found = seen[hit]  # (F,) of the K markers in front
+        side, tan_theta, blur = p.side[hit], p.tan_theta[hit], blur[hit]
+        corners = p.corners[hit]
+        affine, projective = split_affine(corners, normal.reshape(-1, 4, 2)[found])
         share = self.model.projective_fraction
         noise = affine * np.sqrt((1 - share) / 0.75) + projective * np.sqrt(share / 0.25)
-        noisy = p.corners + noise * sigma[:, None, None]
-        wrong = wrong_u < self.model.wrong_probability(p.side, p.tan_theta)
-        noisy[np.flatnonzero(wrong), which[wrong]] += run_off[wrong]
-        ids = np.asarray(self.layout.ids)[p.rows]
-        edges = np.r_[0, np.cumsum(counts)]
-        return [Detections(ids[a:b][found[a:b]], noisy[a:b][found[a:b]])
+        sigma = self.model.corner_sigma(side, tan_theta, blur)
+        noisy = corners + noise * sigma[:, None, None]
+        wrong = np.flatnonzero(wrong_u[found] < self.model.wrong_probability(side, tan_theta))
+        noisy[wrong, which[found[wrong]]] += run_off.reshape(-1, 2)[found[wrong]]
+        ids = np.asarray(self.layout.ids)[rows[found]]
+        edges = np.r_[0, np.cumsum(np.bincount(frame[found], minlength=len(counts)))].tolist()
+        return [Detections(ids[a:b], noisy[a:b])
                 for a, b in zip(edges[:-1], edges[1:], strict=True)]

@@ -67,3 +67,36 @@ def test_image_motion_of_many_pose_pairs_is_each_pair_s():
                      for a, b in zip(camera_T_world, moved, strict=True)])
     assert at_once.shape == (len(camera_T_world), len(fast.layout.ids), 2)
     assert np.array_equal(at_once, each) and np.abs(at_once).max() > 1.0
+
+
+def test_the_markers_left_unprojected_are_behind_the_camera_or_outside_its_image():
+    """The fast mode transforms only the markers whose centre is deep enough and projects
+    only those whose centre falls in the image: against every marker of 400 tilted cameras
+    projected one by one, none of those it leaves out is in front with its four corners in
+    the image, with or without lens distortion."""
+    from coloc_fg.aruco.camera import Camera
+    from coloc_fg.sim.detection_model import _image, _in_front, _may_be_inside
+
+    fast, _, _ = _setup()
+    rng = np.random.default_rng(11)
+    tilt = geo.exp(np.column_stack([rng.normal(0.0, 0.5, (400, 3)), np.zeros((400, 3))]))
+    camera_T_world = tilt @ geo.inverse(_world_T_camera(rng, 400))
+    corners, layout = fast.layout.world_corners(), fast.layout
+    frame, rows, points, cos = _in_front(layout, camera_T_world)
+    pts = geo.transform_points(camera_T_world[:, None, None], corners[None])  # (N, M, 4, 3)
+    normals = layout.world_T_marker[:, :3, 2]
+    to_camera = geo.inverse(camera_T_world)[:, None, :3, 3] - layout.world_T_marker[:, :3, 3]
+    facing = np.einsum("nmj,mj->nm", to_camera, normals) > 0.05 * np.linalg.norm(
+        to_camera, axis=2)
+    expected = np.nonzero(np.all(pts[..., 2] > 0.05, axis=2) & facing)
+    assert np.array_equal(frame, expected[0]) and np.array_equal(rows, expected[1])
+    assert np.array_equal(points, pts[frame, rows]) and 1000 < len(frame) < pts.shape[0] * 56
+    for camera in (fast.camera, Camera(fast.camera.camera_matrix, [-0.3, 0.1, 0.0, 0.0],
+                                       fast.camera.width, fast.camera.height)):
+        inside = _image(camera, rows, points, cos).inside
+        kept = _may_be_inside(camera, points)
+        assert not np.any(inside & ~kept) and inside.sum() > 300
+        if np.any(camera.distortion):
+            assert kept.all()
+        else:  # most of those in front are outside the image, and are not projected
+            assert kept.sum() < 0.7 * len(kept)
