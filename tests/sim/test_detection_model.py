@@ -3,8 +3,16 @@
 import numpy as np
 
 from coloc_fg import geometry as geo
+from coloc_fg.aruco.camera import Camera
 from coloc_fg.sim.camera import ArucoModel
-from coloc_fg.sim.detection_model import FastDetector, image_motion, project_layout
+from coloc_fg.sim.detection_model import (
+    FastDetector,
+    _image,
+    _in_front,
+    _may_be_inside,
+    image_motion,
+    project_layout,
+)
 
 
 def _world_T_camera(rng, n):
@@ -74,9 +82,6 @@ def test_the_markers_left_unprojected_are_behind_the_camera_or_outside_its_image
     only those whose centre falls in the image: against every marker of 400 tilted cameras
     projected one by one, none of those it leaves out is in front with its four corners in
     the image, with or without lens distortion."""
-    from coloc_fg.aruco.camera import Camera
-    from coloc_fg.sim.detection_model import _image, _in_front, _may_be_inside
-
     fast, _, _ = _setup()
     rng = np.random.default_rng(11)
     tilt = geo.exp(np.column_stack([rng.normal(0.0, 0.5, (400, 3)), np.zeros((400, 3))]))
@@ -86,11 +91,11 @@ def test_the_markers_left_unprojected_are_behind_the_camera_or_outside_its_image
     pts = geo.transform_points(camera_T_world[:, None, None], corners[None])  # (N, M, 4, 3)
     normals = layout.world_T_marker[:, :3, 2]
     to_camera = geo.inverse(camera_T_world)[:, None, :3, 3] - layout.world_T_marker[:, :3, 3]
-    facing = np.einsum("nmj,mj->nm", to_camera, normals) > 0.05 * np.linalg.norm(
-        to_camera, axis=2)
-    expected = np.nonzero(np.all(pts[..., 2] > 0.05, axis=2) & facing)
+    facing = np.einsum("nmj,mj->nm", to_camera, normals) / np.linalg.norm(to_camera, axis=2)
+    expected = np.nonzero(np.all(pts[..., 2] > 0.05, axis=2) & (facing > 0.05))
     assert np.array_equal(frame, expected[0]) and np.array_equal(rows, expected[1])
-    assert np.array_equal(points, pts[frame, rows]) and 1000 < len(frame) < pts.shape[0] * 56
+    assert np.array_equal(points, pts[frame, rows]) and np.array_equal(cos, facing[expected])
+    assert 1000 < len(frame) < 0.6 * pts.shape[0] * len(layout)
     for camera in (fast.camera, Camera(fast.camera.camera_matrix, [-0.3, 0.1, 0.0, 0.0],
                                        fast.camera.width, fast.camera.height)):
         inside = _image(camera, rows, points, cos).inside
