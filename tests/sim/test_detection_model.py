@@ -79,9 +79,10 @@ def test_image_motion_of_many_pose_pairs_is_each_pair_s():
 
 def test_the_markers_left_unprojected_are_behind_the_camera_or_outside_its_image():
     """The fast mode transforms only the markers whose centre is deep enough and projects
-    only those whose centre falls in the image: against every marker of 400 tilted cameras
-    projected one by one, none of those it leaves out is in front with its four corners in
-    the image, with or without lens distortion."""
+    only those whose centre falls in the image. On 400 tilted cameras: every marker
+    transformed gives the same markers in front, bit for bit; every one in front projected
+    shows that none it leaves out has its four corners in the image, with or without lens
+    distortion."""
     fast, _, _ = _setup()
     rng = np.random.default_rng(11)
     tilt = geo.exp(np.column_stack([rng.normal(0.0, 0.5, (400, 3)), np.zeros((400, 3))]))
