@@ -51,6 +51,7 @@ from collections.abc import Mapping
 from typing import NamedTuple
 
 import numpy as np
+from scipy.spatial.transform import Rotation
 
 from .. import geometry as geo
 from ..corners import CornerView
@@ -86,7 +87,7 @@ def reprojection(world_T_track: FloatArray, tilt: FloatArray, dt: float, capture
     eye_T_track, velocity, camera_T_eye, focal = capture
     omega, linear = velocity[:3], velocity[3:]
     r_et, r_d, r_c = eye_T_track[:3, :3], tilt[:3, :3], camera_T_eye[:3, :3]
-    turn = geo.exp(np.r_[-dt * omega, 0.0, 0.0, 0.0])[:3, :3]  # eye(c + dt)_R_eye(c)
+    turn = Rotation.from_rotvec(-dt * omega).as_matrix()  # eye(c + dt)_R_eye(c)
     q = (points - world_T_track[:3, 3]) @ world_T_track[:3, :3]  # inv(X) @ P, track frame
     turned = (q @ r_et.T + eye_T_track[:3, 3]) @ turn.T  # in the eye, turned to c + dt
     et = (turned - dt * linear - tilt[:3, 3]) @ r_d  # in the tilted eye
@@ -95,7 +96,7 @@ def reprojection(world_T_track: FloatArray, tilt: FloatArray, dt: float, capture
     d_et = d_proj @ r_c
     d_e = d_et @ r_d.T
     d_x = (d_e @ (turn @ r_et)) @ _moved(q)
-    d_dt = d_e @ (-np.cross(omega, turned) - linear)[:, :, None]
+    d_dt = d_e @ (-_cross(omega, turned) - linear)[:, :, None]
     return focal * (xy - seen), d_x, d_et @ _moved(et), d_dt
 
 
@@ -111,7 +112,7 @@ def _fixed_reprojection(world_T_track: FloatArray, tilt: FloatArray, dt: float,
     omega, linear = velocity[:3], velocity[3:]
     track_T_eye, eye_T_body = geo.inverse(eye_T_track), geo.inverse(body_T_eye)
     r_x, r_e, r_d = world_T_track[:3, :3], track_T_eye[:3, :3], tilt[:3, :3]
-    turn = geo.exp(np.r_[dt * omega, 0.0, 0.0, 0.0])[:3, :3]  # eye(c)_R_eye(c + dt)
+    turn = Rotation.from_rotvec(dt * omega).as_matrix()  # eye(c)_R_eye(c + dt)
     e = points @ eye_T_body[:3, :3].T + eye_T_body[:3, 3]  # in the tilt's frame
     m = e @ r_d.T + tilt[:3, 3] + dt * linear  # in the eye at c + dt, moved on by v dt
     y = m @ (r_e @ turn).T + track_T_eye[:3, 3]  # in the track frame
@@ -128,7 +129,7 @@ def _fixed_reprojection(world_T_track: FloatArray, tilt: FloatArray, dt: float,
     d_x = d_y @ _moving(y)
     d_m = d_y @ (r_e @ turn)
     d_tilt = (d_m @ r_d) @ _moving(e)
-    d_dt = d_y @ (r_e @ turn @ (np.cross(omega, m) + linear)[:, :, None])
+    d_dt = d_y @ (r_e @ turn @ (_cross(omega, m) + linear)[:, :, None])
     return focal * (xy - seen), d_x, d_tilt, d_dt, d_calibrated @ _moving(calibrated)
 
 
@@ -189,14 +190,30 @@ def level_alignment(world_T_track: FloatArray, tilt: FloatArray, dt: float, capt
     return x[:3, 3].copy(), geo.heading(x)
 
 
-def _moved(q: FloatArray) -> FloatArray:
-    """d/dxi of ``Exp(-xi) @ q`` at 0, for points (K, 3): ``[skew(q), -I]`` (K, 3, 6)."""
-    return np.concatenate([geo.skew(q), np.broadcast_to(-np.eye(3), (len(q), 3, 3))], axis=2)
+def _moved(q: FloatArray, sign: float = 1.0) -> FloatArray:
+    """d/dxi of ``Exp(-xi) @ q`` at 0, for points (K, 3): ``[skew(q), -I]`` (K, 3, 6) (times
+    ``sign``), written entry by entry (the factors' hot path)."""
+    out = np.zeros((len(q), 3, 6))
+    x, y, z = q[:, 0], q[:, 1], q[:, 2]
+    if sign < 0:
+        x, y, z = -x, -y, -z
+    out[:, 0, 1], out[:, 0, 2] = -z, y
+    out[:, 1, 0], out[:, 1, 2] = z, -x
+    out[:, 2, 0], out[:, 2, 1] = -y, x
+    out[:, 0, 3] = out[:, 1, 4] = out[:, 2, 5] = -sign
+    return out
 
 
 def _moving(y: FloatArray) -> FloatArray:
     """d/dxi of ``Exp(xi) @ y`` at 0, for points (K, 3): ``[-skew(y), I]`` (K, 3, 6)."""
-    return -_moved(y)
+    return _moved(y, -1.0)
+
+
+def _cross(w: FloatArray, points: FloatArray) -> FloatArray:
+    """``w x p`` (K, 3) of one vector ``w`` (3,) and points (K, 3), as ``np.cross`` computes
+    it (the same products and differences), without its generality's overhead."""
+    x, y, z = points[:, 0], points[:, 1], points[:, 2]
+    return np.stack([w[1] * z - w[2] * y, w[2] * x - w[0] * z, w[0] * y - w[1] * x], axis=1)
 
 
 class Unknown(NamedTuple):
