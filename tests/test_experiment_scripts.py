@@ -55,3 +55,21 @@ def test_corner_calibration_compares_the_two_graphs():
     assert set(errors) == {"graph", "graph_corners"} and max(errors.values()) < 5.0
     assert "markers, two-step map" in lines[4] and "markers, graph_corners" in lines[5]
     assert lines[6].startswith("  seconds a recording: graph ")
+
+
+def test_learned_corner_sigma_prints_each_runs_sigma():
+    """One seed, line repeated once: each backend's sigma learned from the corners' misses is
+    about the detector's (0.2-1.5 px; measured: 0.54 and 0.46 px), and its summary line."""
+    proc = subprocess.run([sys.executable, str(ROOT / "experiments" / "learned_corner_sigma.py"),
+                           "--seeds", "0", "--set", "scenarios=[{name: line, repetitions: 1}]",
+                           "--set", "calibration.compare=[]"],
+                          capture_output=True, text=True, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.strip().splitlines()
+    assert lines[0].startswith("the corners' sigma learned [px]") and len(lines) == 4
+    found = re.findall(r"(gtsam_fixed_lag|filterpy_kf) ([\d.]+) \(([\d.]+)\)", lines[1])
+    assert lines[1].startswith("line seed 0:") and [f[0] for f in found] == [
+        "gtsam_fixed_lag", "filterpy_kf"]
+    assert all(0.2 < float(sigma) < 1.5 and float(ate) < 1.5 for _, sigma, ate in found)
+    assert lines[2].startswith(f"gtsam_fixed_lag: mean {found[0][1]} px")
+    assert lines[3].endswith("over 1 runs")

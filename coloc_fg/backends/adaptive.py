@@ -31,6 +31,15 @@ the user walks at one pace cannot separate.
 
 A relocalisation or a new calibration moves every later measurement: :meth:`restart` forgets
 the history (the current estimate stays until the next fit).
+
+A marker measurement's corners (``corner_noise: learned``) have a pixel sigma of their own,
+:class:`CornerSigmaEstimator`: the robust scale of their misses at the backend's estimate
+before each image is fused, over the last ``window_s`` (the median of the misses' absolute
+pixel coordinates over the standard normal's, 0.6745: a run-off corner weighs no more than
+any other miss beyond the median). Those misses are what the corner factors weigh: the
+detector's noise, the headset's jitter and the calibration's error, less what the session's
+corrections mend, plus the estimate's own error, which for an alignment fused from
+thousands of corners is small against a corner's.
 """
 
 from __future__ import annotations
@@ -53,6 +62,10 @@ SCALE_RANGE = (1 / 8, 64.0)
 MEAS_POS_RANGE_M = (1e-4, 0.5)
 MEAS_YAW_RANGE_DEG = (0.005, 45.0)
 MAX_PAIRS_PER_LAG = 2000
+#: a corner's learned sigma is held inside these [px]
+CORNER_SIGMA_RANGE_PX = (0.05, 20.0)
+#: the median of a standard normal's absolute value
+_MEDIAN_ABS_NORMAL = 0.6744897501960817
 
 
 @dataclass(frozen=True)
@@ -110,6 +123,44 @@ class NoiseEstimator:
         self.current = fit_noise(np.array(self._rows), self.prior)
         self.fits += 1
         return self.current
+
+
+class CornerSigmaEstimator:
+    """Collects the misses [px] of marker corners at a backend's estimate; :meth:`add`
+    returns a new pixel sigma (per axis) when it has re-estimated one (every ``every_s``,
+    once ``min_span_s`` of history and ``min_corners`` corners are there), else None (module
+    docstring)."""
+
+    def __init__(self, start_px: float, window_s: float = 120.0, every_s: float = 5.0,
+                 min_span_s: float = 10.0, min_corners: int = 200):
+        self.sigma_px = start_px
+        self.window_s = window_s
+        self.every_s = every_s
+        self.min_span_s = min_span_s
+        self.min_corners = min_corners
+        self.fits = 0
+        self._misses: list[tuple[float, FloatArray]] = []
+        self._next: float | None = None
+
+    def add(self, t: float, misses_px: FloatArray) -> float | None:
+        """The misses (K, 2) [px] of one image's corners at the estimate, at time ``t``."""
+        self._misses.append((t, np.abs(np.asarray(misses_px, float)).ravel()))
+        if self._next is None:
+            self._next = t + self.min_span_s
+        if t < self._next:
+            return None
+        cut = 0
+        while self._misses[cut][0] < t - self.window_s:
+            cut += 1
+        del self._misses[:cut]
+        values = np.concatenate([m for _, m in self._misses])
+        if len(values) < 2 * self.min_corners:
+            return None
+        self._next = t + self.every_s
+        self.sigma_px = float(np.clip(np.median(values) / _MEDIAN_ABS_NORMAL,
+                                      *CORNER_SIGMA_RANGE_PX))
+        self.fits += 1
+        return self.sigma_px
 
 
 def _pairs(t: FloatArray) -> tuple[FloatArray, FloatArray, FloatArray]:

@@ -27,6 +27,9 @@ class BackendStatus:
     #: the noise it weighs measurements by now (:class:`~.adaptive.NoiseEstimate`: drift
     #: model, measurement sigmas, drift relative to the assumed), if it has one
     noise: NoiseEstimate | None = None
+    #: the pixel sigma it weighs a marker's corners by now (``corner_noise: learned``: as
+    #: learned), if it uses corners
+    corner_sigma_px: float | None = None
 
 
 class Backend(ABC):

@@ -13,7 +13,8 @@ relocalised: the filter restarts from the measurement.
 
 ``factors: corners``: a marker measurement updates the filter with its corners instead of its
 pose, an extended Kalman filter's update: each corner's reprojection miss
-(:func:`~.corner_factors.misses`, pixel sigma ``corner_sigma_px``) linearised at the
+(:func:`~.corner_factors.misses`, pixel sigma ``corner_sigma_px`` or, with ``corner_noise:
+learned``, as learned) linearised at the
 estimate, each corner's variance divided by the weight its robust loss (``robust``) gives its
 miss there. The session's corrections (:class:`~.level.LevelFilter`: the offset's tilt in
 roll and pitch, ``refine_tilt``; the capture instants', ``refine_clock``; each fixed room
@@ -161,8 +162,9 @@ class FilterpyKf(LevelFilter):
             for c, at in self.camera_at.items():
                 rows = corners.camera == c
                 H[rows, :, at:at + 6] = d_cam[rows]
-        weights = robust_weights(p.robust, np.linalg.norm(r, axis=1) / p.corner_sigma_px)
-        variance = np.repeat(p.corner_sigma_px**2 / np.maximum(weights, 1e-6), 2)
+        sigma_px = self.corner_sigma_px
+        weights = robust_weights(p.robust, np.linalg.norm(r, axis=1) / sigma_px)
+        variance = np.repeat(sigma_px**2 / np.maximum(weights, 1e-6), 2)
         H = H.reshape(-1, kf.dim_x)
         # the misses, linear about the estimate x: r + H (x' - x); the update drives them to 0
         kf.update((H @ x - r.ravel()).reshape(-1, 1), np.diag(variance), H)

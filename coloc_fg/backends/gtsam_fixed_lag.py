@@ -18,8 +18,9 @@ come (``adaptive``, :mod:`.adaptive`).
 covariance from its corners instead of the learned noise, roll and pitch held level.
 ``factors: corners``: a marker measurement enters as its corners instead of its pose, one
 reprojection residual per corner (:mod:`.corner_factors`, pixel sigma ``corner_sigma_px``,
-the same robust loss, per corner), and each keyframe gets a prior that holds only its roll
-and pitch at zero.
+or with ``corner_noise: learned`` the sigma learned from the corners' misses when the image
+arrives; the same robust loss, per corner), and each keyframe gets a prior that holds only
+its roll and pitch at zero.
 A level alignment cannot absorb an error in the camera's tilt as a pose's discarded roll and
 pitch do (0.05 degrees off moves a marker 3 m away by 2.6 mm), so the tilt of the calibrated
 ``eye_T_camera`` is an unknown of the graph too (``refine_tilt``): a correction in the eye's
@@ -216,7 +217,7 @@ class GtsamFixedLag(LevelFilter):
         if m.corners is not None and self.corner_factors:
             self.pending.add(corner_factor(self.key, m.corners, self.capture(m),
                                            *self._session_states(),
-                                           self.params.corner_sigma_px, self.params.robust,
+                                           self.corner_sigma_px, self.params.robust,
                                            self._cameras(m.corners.camera)))
             self.corners_added += len(m.corners.points_xyz)
         else:

@@ -4,7 +4,9 @@ alignment each implies (:mod:`.measurements`) and feeds them to :meth:`LevelFilt
 relocalisations), with the noise it weighs them by (``noise``: drift model and measurement
 sigmas) estimated online from the measurements by default (``adaptive``, :mod:`.adaptive`),
 or, for a marker measurement with ``pose_noise: pnp``, its own covariance from its corners
-(:meth:`LevelFilter.pnp_covariance`), and optionally with self-calibration
+(:meth:`LevelFilter.pnp_covariance`; each corner's pixel sigma fixed, or learned from the
+corners' misses with ``corner_noise: learned``, :class:`~.adaptive.CornerSigmaEstimator`),
+and optionally with self-calibration
 (:class:`~coloc_fg.backends.self_calibration.SelfCalibration`).
 
 With ``factors: corners`` a marker measurement's corners enter instead of its pose
@@ -29,9 +31,9 @@ from ..corners import CornerView
 from ..drift import DriftModel, about_the_eye
 from ..factors import RobustLoss
 from ..geometry import FloatArray
-from .adaptive import NoiseEstimate, NoiseEstimator
+from .adaptive import CornerSigmaEstimator, NoiseEstimate, NoiseEstimator
 from .base import Backend, BackendStatus
-from .corner_factors import Capture, alignment_covariance, level_alignment
+from .corner_factors import Capture, alignment_covariance, level_alignment, misses
 from .measurements import HeadsetBuffer, LevelMeasurements, Measurement
 from .self_calibration import SelfCalibration
 
@@ -78,6 +80,13 @@ class LevelFilter(Backend):
         #: mostly together, and the headset's own pose adds its jitter; 1 px weighs them as
         #: they scatter
         corner_sigma_px: float = 1.0
+        #: a corner's sigma is ``corner_sigma_px`` throughout (``fixed``), or (``learned``)
+        #: starts there and is re-estimated from the misses of the corners fused, at the
+        #: estimate, over ``adapt_window_s``, every ``adapt_every_s``
+        #: (:class:`~.adaptive.CornerSigmaEstimator`): what they scatter by (the detector's
+        #: noise, the headset's jitter; a calibration's error moves an image's corners
+        #: together, and little of it shows there)
+        corner_noise: Literal["fixed", "learned"] = "fixed"
         #: the robust loss of each corner (``corners``; gtsam_fixed_lag: and of each pose)
         robust: RobustLoss = RobustLoss.HUBER
         #: how a marker measurement enters: its ``pose``, or its ``corners`` (a reprojection
@@ -115,6 +124,13 @@ class LevelFilter(Backend):
             if self.pose_noise not in ("learned", "pnp"):
                 raise ValueError(f"pose_noise must be 'learned' or 'pnp', got "
                                  f"{self.pose_noise!r}")
+            if self.corner_noise not in ("fixed", "learned"):
+                raise ValueError(f"corner_noise must be 'fixed' or 'learned', got "
+                                 f"{self.corner_noise!r}")
+            if self.corner_noise == "learned" and self.factors != "corners" \
+                    and self.pose_noise != "pnp":
+                raise ValueError("corner_noise 'learned' needs the corners: factors "
+                                 "'corners' or pose_noise 'pnp'")
             if not 0 < self.corner_sigma_px <= 100.0:
                 raise ValueError(f"corner_sigma_px must be in (0, 100], got "
                                  f"{self.corner_sigma_px}")
@@ -139,6 +155,10 @@ class LevelFilter(Backend):
         self.noise = NoiseEstimate(self.drift, p.meas_pos_m, p.meas_yaw_deg)
         self.adaptive = (NoiseEstimator(self.noise, p.adapt_window_s, p.adapt_every_s)
                          if p.adaptive else None)
+        #: ``corner_noise: learned``: the corners' sigma as learned
+        self.corner_sigma = (CornerSigmaEstimator(p.corner_sigma_px, p.adapt_window_s,
+                                                  p.adapt_every_s)
+                             if p.corner_noise == "learned" else None)
         self.self_calibration = (SelfCalibration(p.calibrate_window_s, p.calibrate_every_s,
                                                  self.drift) if p.self_calibrate else None)
         self.jumps: list[float] = []  #: headset times at which a relocalisation was detected
@@ -179,11 +199,33 @@ class LevelFilter(Backend):
             if noise is not None:
                 self.noise = noise
                 self.drift = noise.drift
-        jumps = len(self.jumps)
+        jumps, rejected = len(self.jumps), self.rejected
+        corner_misses = self._corner_misses(m)
         self.update(m)
         self.last_t = m.t
+        if corner_misses is not None and self.rejected == rejected and len(self.jumps) == jumps:
+            self.corner_sigma.add(m.t, corner_misses)  # of a measurement fused
         if self.adaptive is not None and len(self.jumps) > jumps:
             self.adaptive.restart()  # differences across a relocalisation are no drift
+
+    @property
+    def corner_sigma_px(self) -> float:
+        """A corner's pixel sigma now: ``corner_sigma_px``, or as learned."""
+        if self.corner_sigma is not None:
+            return self.corner_sigma.sigma_px
+        return self.params.corner_sigma_px
+
+    def _corner_misses(self, m: Measurement) -> FloatArray | None:
+        """``corner_noise: learned``: the misses [px] (K, 2) of a measurement's corners at
+        the estimate before it is fused, on the session's corrections; None without corners
+        or an estimate."""
+        if self.corner_sigma is None or m.corners is None or m.track_T_eye is None:
+            return None
+        world_T_track = self.estimate()
+        if world_T_track is None:
+            return None
+        tilt, dt, correction = self.corrections(m.corners)
+        return misses(world_T_track, tilt, dt, self.capture(m), m.corners, correction)[0]
 
     def status(self) -> BackendStatus:
         """With ``refine_tilt`` and ``refine_clock``, the calibration as corrected (the room
@@ -197,7 +239,8 @@ class LevelFilter(Backend):
             clock_offset_s -= self.dt
         return BackendStatus(
             self.last_t, tuple(self.jumps), self.rejected, body_T_eye, clock_offset_s,
-            sc.calibrations if sc else 0, tuple(sc.failures) if sc else (), self.noise)
+            sc.calibrations if sc else 0, tuple(sc.failures) if sc else (), self.noise,
+            self.corner_sigma_px if self.wants_corners() else None)
 
     @abstractmethod
     def update(self, m: Measurement) -> None:
@@ -251,7 +294,7 @@ class LevelFilter(Backend):
             return None
         world_T_track = geo.pose_from_xyz_yaw(m.xyz, m.yaw)
         cov = alignment_covariance(world_T_track, self.capture(m, moving=False), m.corners,
-                                   self.params.corner_sigma_px)
+                                   self.corner_sigma_px)
         x_axis = (world_T_track @ m.track_T_eye)[:3, 0]  # the eye's, in the world
         grad = np.array([-x_axis[1], x_axis[0], 0.0]) / max(x_axis[0]**2 + x_axis[1]**2, 1e-12)
         heading = world_T_track[:3, :3].T @ (geo.skew(x_axis) @ grad)  # d heading / d omega

@@ -9,6 +9,8 @@ import pytest
 from coloc_fg import geometry as geo
 from coloc_fg.backends import make_backend
 from coloc_fg.backends.adaptive import (
+    CORNER_SIGMA_RANGE_PX,
+    CornerSigmaEstimator,
     NoiseEstimate,
     NoiseEstimator,
     _levels,
@@ -161,3 +163,44 @@ def test_a_faster_drift_gets_denser_keyframes():
         keys[name] = backend.key + 1
     assert 9 * 29 < keys["quest2"] <= 10 * 30 + 5
     assert keys["fast"] > 5 * keys["quest2"]
+
+
+def _corner_misses(sigma_px, images, seed, run_off=0.0):
+    """Misses (40, 2) [px] of ``images`` images of 40 corners, Gaussian of ``sigma_px`` per
+    axis; a fraction ``run_off`` of them 10 px off."""
+    rng = np.random.default_rng(seed)
+    misses = rng.normal(0.0, sigma_px, (images, 40, 2))
+    wrong = rng.random((images, 40)) < run_off
+    misses[wrong] += 10.0
+    return misses
+
+
+@pytest.mark.parametrize("sigma_px", [0.2, 0.7, 3.0])
+def test_the_corners_sigma_is_the_misses_scatter(sigma_px):
+    """Gaussian misses (a minute of 30 images of 40 corners a second): their sigma within 2 %
+    (1 % of them run 10 px off: within 4 %); exact misses: the floor."""
+    for run_off, within in ((0.0, 0.02), (0.01, 0.04)):
+        est = CornerSigmaEstimator(1.0)
+        for k, misses in enumerate(_corner_misses(sigma_px, 1800, seed=3, run_off=run_off)):
+            est.add(k / 30.0, misses)
+        assert abs(est.sigma_px / sigma_px - 1.0) < within
+    est = CornerSigmaEstimator(1.0)
+    for k in range(600):
+        est.add(k / 30.0, np.zeros((40, 2)))
+    assert est.sigma_px == CORNER_SIGMA_RANGE_PX[0]
+
+
+def test_the_corners_sigma_is_learned_on_schedule_over_its_window():
+    """The start until ``min_span_s`` of misses (and enough corners) is there; then one fit
+    every ``every_s``; a sigma that triples is followed once the window holds only it."""
+    est = CornerSigmaEstimator(1.0, window_s=20.0, every_s=5.0, min_span_s=10.0)
+    fits = [est.add(k / 30.0, m) for k, m in enumerate(_corner_misses(0.5, 1800, seed=4))]
+    firsts = [k for k, f in enumerate(fits) if f is not None]
+    assert firsts[0] == 300 and np.all(np.diff(firsts) == 150) and est.fits == len(firsts)
+    assert abs(est.sigma_px - 0.5) < 0.02
+    for k, m in enumerate(_corner_misses(1.5, 900, seed=5)):
+        est.add(60.0 + k / 30.0, m)
+    assert abs(est.sigma_px - 1.5) < 0.06
+    few = CornerSigmaEstimator(1.0, min_corners=200)
+    assert all(few.add(k, np.zeros((1, 2))) is None for k in range(100))
+    assert few.sigma_px == 1.0 and few.fits == 0

@@ -11,6 +11,7 @@ import pytest
 
 from coloc_fg import geometry as geo
 from coloc_fg.backends import DriftModel, make_backend
+from coloc_fg.backends.adaptive import CORNER_SIGMA_RANGE_PX
 from coloc_fg.backends.corner_factors import Capture, Unknown, corner_factor, reprojection
 from coloc_fg.corners import CornerView
 from coloc_fg.errors import ConfigError
@@ -285,8 +286,42 @@ def test_mocap_measurements_still_enter_as_poses(name):
     ({"camera_sigma_m": 0.0}, "camera_sigma_m"),
     ({"camera_sigma_deg": 11.0}, "camera_sigma_deg"),
     ({"factors": "corners", "self_calibrate": True}, "do not go together"),
+    ({"corner_noise": "guessed"}, "corner_noise: expected one of 'fixed', 'learned'"),
+    ({"corner_noise": "learned"}, "corner_noise 'learned' needs the corners"),
 ])
 @pytest.mark.parametrize("name", BACKENDS)
 def test_bad_corner_settings_are_refused(name, params, message):
     with pytest.raises(ConfigError, match=message):
         make_backend(name, params)
+
+
+#: a detector whose corners are off by 0.5 px per axis, each on its own, wherever they are
+HALF_PX = DetectionModel(sigma_at_side_px=(0.5,) * 8, angle_gain=(1.0,) * 7, blur=0.0,
+                         wrong_angle_deg=1e3, projective_fraction=0.25)
+
+
+@functools.cache  # the user is immutable; it serves both backends
+def _half_px_session():
+    cfg = SimConfig(duration_s=60.0, headset=HeadsetModel(**STILL), reference="aruco",
+                    aruco=ArucoModel(detection=HALF_PX, latency_jitter_ms=0.0,
+                                     exposure_ms=0.0))
+    return simulate("multi_user", cfg, seed=0, users=[0]).users[0]
+
+
+@pytest.mark.parametrize("name", BACKENDS)
+def test_the_corners_sigma_learned_is_the_detectors(name):
+    """``corner_noise: learned``, a still headset without jitter, the true calibration: the
+    sigma learned from the corners' misses is the detector's, 0.5 px, within 2 % (measured:
+    0.4997 px with the graph, 0.4995 with the filter); with exact corners it is the floor,
+    and the alignment is exact (within 20 um)."""
+    user = _half_px_session()
+    backend = make_backend(name, {"factors": "corners", "corner_noise": "learned"}, None)
+    _replay(backend, user, user.truth.body_T_eye, 0.0)
+    assert backend.corner_sigma.fits > 5
+    assert abs(backend.status().corner_sigma_px / 0.5 - 1.0) < 0.02
+    exact = _session(noise=False)
+    params = dict(EXACT_BACKENDS)[name]
+    backend = make_backend(name, {"factors": "corners", "corner_noise": "learned",
+                                  "adaptive": False, **params}, DriftModel())
+    assert _replay(backend, exact, exact.truth.body_T_eye, 0.0).max() < 2e-5
+    assert backend.status().corner_sigma_px == CORNER_SIGMA_RANGE_PX[0]
