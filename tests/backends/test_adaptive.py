@@ -166,8 +166,8 @@ def test_a_faster_drift_gets_denser_keyframes():
 
 
 def _corner_misses(sigma_px, images, seed, run_off=0.0):
-    """Misses (40, 2) [px] of ``images`` images of 40 corners, Gaussian of ``sigma_px`` per
-    axis; a fraction ``run_off`` of them 10 px off."""
+    """Misses (images, 40, 2) [px]: ``images`` images of 40 corners, Gaussian of ``sigma_px``
+    per axis; a fraction ``run_off`` of the corners 10 px off."""
     rng = np.random.default_rng(seed)
     misses = rng.normal(0.0, sigma_px, (images, 40, 2))
     wrong = rng.random((images, 40)) < run_off
