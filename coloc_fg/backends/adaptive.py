@@ -79,21 +79,16 @@ class NoiseEstimate:
     scale_yaw: float = 1.0  #: yaw drift's sigma relative to the assumed model's
 
 
-class NoiseEstimator:
-    """Collects a backend's measurements; :meth:`add` returns a new :class:`NoiseEstimate`
-    when it has re-fitted one (every ``every_s``, once ``min_span_s`` of history is there),
-    else None. ``prior`` is the assumed noise (scales 1) and the start."""
+class _WindowedFit:
+    """Rows that start with their time, kept over the last ``window_s``: a fit is due
+    ``min_span_s`` after the first row, then every ``every_s``."""
 
-    def __init__(self, prior: NoiseEstimate, window_s: float = 120.0, every_s: float = 5.0,
-                 min_span_s: float = 20.0):
-        self.prior = prior
-        self.current = prior
+    def __init__(self, window_s: float, every_s: float, min_span_s: float):
         self.window_s = window_s
         self.every_s = every_s
         self.min_span_s = min_span_s
         self.fits = 0
-        self._rows: list[tuple[float, float, float, float, float, float, float]] = []
-        self._walked = 0.0
+        self._rows: list[tuple] = []
         self._next: float | None = None
 
     def restart(self) -> None:
@@ -101,23 +96,43 @@ class NoiseEstimator:
         self._rows.clear()
         self._next = None
 
+    def _due(self, t: float, row: tuple) -> bool:
+        """Keep ``row`` (of time ``t``); is a fit due? If so, the rows older than the window
+        are dropped and the next fit is due ``every_s`` on."""
+        self._rows.append(row)
+        if self._next is None:
+            self._next = t + self.min_span_s
+        if t < self._next:
+            return False
+        self._next = t + self.every_s
+        cut = 0
+        while self._rows[cut][0] < t - self.window_s:
+            cut += 1
+        del self._rows[:cut]
+        return True
+
+
+class NoiseEstimator(_WindowedFit):
+    """Collects a backend's measurements; :meth:`add` returns a new :class:`NoiseEstimate`
+    when it has re-fitted one (every ``every_s``, once ``min_span_s`` of history is there),
+    else None. ``prior`` is the assumed noise (scales 1) and the start."""
+
+    def __init__(self, prior: NoiseEstimate, window_s: float = 120.0, every_s: float = 5.0,
+                 min_span_s: float = 20.0):
+        super().__init__(window_s, every_s, min_span_s)
+        self.prior = prior
+        self.current = prior
+        self._walked = 0.0
+
     def add(self, t: float, xyz: FloatArray, yaw: float, distance_m: float,
             cam_xyz: FloatArray) -> NoiseEstimate | None:
         """One measurement (as :class:`~.level.Measurement` holds it)."""
         self._walked += distance_m
         if self._rows:
             yaw = self._rows[-1][4] + math.remainder(yaw - self._rows[-1][4], math.tau)
-        self._rows.append((t, self._walked, float(xyz[0]), float(xyz[1]), yaw,
-                           float(cam_xyz[0]), float(cam_xyz[1])))
-        if self._next is None:
-            self._next = t + self.min_span_s
-        if t < self._next:
+        if not self._due(t, (t, self._walked, float(xyz[0]), float(xyz[1]), yaw,
+                             float(cam_xyz[0]), float(cam_xyz[1]))):
             return None
-        self._next = t + self.every_s
-        cut = 0
-        while self._rows[cut][0] < t - self.window_s:
-            cut += 1
-        del self._rows[:cut]
         if t - self._rows[0][0] < 0.5 * self.min_span_s or len(self._rows) < 50:
             return None
         self.current = fit_noise(np.array(self._rows), self.prior)
@@ -125,38 +140,25 @@ class NoiseEstimator:
         return self.current
 
 
-class CornerSigmaEstimator:
+class CornerSigmaEstimator(_WindowedFit):
     """Collects the misses [px] of marker corners at a backend's estimate; :meth:`add`
     returns a new pixel sigma (per axis) when it has re-estimated one (every ``every_s``,
-    once ``min_span_s`` of history and ``min_corners`` corners are there), else None (module
-    docstring)."""
+    once ``min_span_s`` of history is there, if the window holds ``min_corners`` corners),
+    else None (module docstring)."""
 
     def __init__(self, start_px: float, window_s: float = 120.0, every_s: float = 5.0,
                  min_span_s: float = 10.0, min_corners: int = 200):
+        super().__init__(window_s, every_s, min_span_s)
         self.sigma_px = start_px
-        self.window_s = window_s
-        self.every_s = every_s
-        self.min_span_s = min_span_s
         self.min_corners = min_corners
-        self.fits = 0
-        self._misses: list[tuple[float, FloatArray]] = []
-        self._next: float | None = None
 
     def add(self, t: float, misses_px: FloatArray) -> float | None:
         """The misses (K, 2) [px] of one image's corners at the estimate, at time ``t``."""
-        self._misses.append((t, np.abs(np.asarray(misses_px, float)).ravel()))
-        if self._next is None:
-            self._next = t + self.min_span_s
-        if t < self._next:
+        if not self._due(t, (t, np.abs(np.asarray(misses_px, float)).ravel())):
             return None
-        cut = 0
-        while self._misses[cut][0] < t - self.window_s:
-            cut += 1
-        del self._misses[:cut]
-        values = np.concatenate([m for _, m in self._misses])
+        values = np.concatenate([m for _, m in self._rows])
         if len(values) < 2 * self.min_corners:
             return None
-        self._next = t + self.every_s
         self.sigma_px = float(np.clip(np.median(values) / _MEDIAN_ABS_NORMAL,
                                       *CORNER_SIGMA_RANGE_PX))
         self.fits += 1
