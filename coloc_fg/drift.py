@@ -86,24 +86,36 @@ def about_the_eye(var: FloatArray, yaw: float, cam_xyz: FloatArray) -> FloatArra
     """Covariance (4, 4) of (x, y, z, yaw) of a level ``world_T_track`` (translation in the
     world) whose translation varies by ``var[:3]`` at the eye and whose yaw varies by
     ``var[3]`` about the eye (``cam_xyz``, in the track frame; see :meth:`DriftModel.lever`):
-    the drift's, and a measurement's (its yaw error turns it about the eye it was made at)."""
+    the drift's, and a measurement's (its yaw error turns it about the eye it was made at).
+    ``diag(var) + var[3] [j; 1] [j; 1]'`` with ``j`` the lever turned into the world, entry by
+    entry (every backend calls it per measurement)."""
     c, s = math.cos(yaw), math.sin(yaw)
-    u = DriftModel.lever(cam_xyz)
-    j = np.array([c * u[0] - s * u[1], s * u[0] + c * u[1], 0.0])
-    q = np.diag(var)
-    q[:3, :3] += var[3] * np.outer(j, j)
-    q[:3, 3] = q[3, :3] = var[3] * j
-    return q
+    u0, u1 = cam_xyz[1], -cam_xyz[0]  # DriftModel.lever
+    return np.array(_lever_rows(var, (c * u0 - s * u1, s * u0 + c * u1, 0.0)), dtype=float)
+
+
+def _lever_rows(var, j) -> list[list[float]]:
+    """The rows (4 of 4) of ``diag(var[:3]) + var[3] j j'`` bordered by ``var[3] j`` and
+    ``var[3]``, each entry with the products and sums numpy's ``diag``, ``outer`` and ``+``
+    would give it (without their cost: the backends call this per measurement)."""
+    v = var[3]
+    rows = [[(var[i] if i == k else 0.0) + v * (j[i] * j[k]) for k in range(3)] + [v * j[i]]
+            for i in range(3)]
+    rows.append([v * j[0], v * j[1], v * j[2], v])
+    return rows
+
+
+#: (x, y, z, yaw) as a tangent's (yaw, x, y, z); the tangent covariance's floor
+_YAW_FIRST = (3, 0, 1, 2)
+_FLOOR = 1e-14 * np.eye(6)
 
 
 def about_the_eye_tangent(var: FloatArray, cam_xyz: FloatArray, level_sigma_rad: float
                           ) -> FloatArray:
     """:func:`about_the_eye` as a Pose3 tangent covariance (6, 6), order (rx, ry, rz, tx, ty,
     tz), in the alignment's own (track) frame; roll and pitch held by ``level_sigma_rad``."""
-    u = DriftModel.lever(cam_xyz)
+    rows = _lever_rows(var, (cam_xyz[1], -cam_xyz[0], 0.0))  # the lever in the track frame
     q = np.zeros((6, 6))
     q[0, 0] = q[1, 1] = level_sigma_rad**2
-    q[2, 2] = var[3]
-    q[3:, 3:] = np.diag(var[:3]) + var[3] * np.outer(u, u)
-    q[2, 3:] = q[3:, 2] = var[3] * u
-    return q + 1e-14 * np.eye(6)
+    q[2:, 2:] = [[rows[i][k] for k in _YAW_FIRST] for i in _YAW_FIRST]
+    return q + _FLOOR
