@@ -11,7 +11,36 @@ from hypothesis import settings
 from coloc_fg import geometry as geo
 from coloc_fg.trajectory import Trajectory
 
-DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT.parent / "shared" / "data"
+
+#: the test files that take longest (over 30 s each on 2 cores; ``--durations``), heaviest
+#: first: each of pytest-xdist's workers takes a whole file, the next in line when it is
+#: nearly done, so that these go first (``--no-loadscope-reorder``, pyproject.toml) and the
+#: short files even out the end; by file count, its default, the one-test files (the golden
+#: run's 100 s) came last, and one worker ran on alone
+HEAVY_FIRST = [
+    "tests/backends/test_room_corner_factors.py", "tests/experiment/test_aruco.py",
+    "tests/backends/test_corner_factors.py", "tests/test_calibrate_cli.py",
+    "tests/backends/test_contract.py", "tests/experiment/test_golden.py",
+    "tests/experiment/test_recordings.py", "tests/experiment/test_aruco_room_cameras.py",
+    "tests/test_sweep.py", "tests/aruco/test_corner_calibration.py",
+    "tests/calibration/test_covariance.py", "tests/calibration/test_noise.py",
+    "tests/experiment/test_run.py", "tests/calibration/test_graph.py",
+    "tests/strategies/test_smoothed.py", "tests/io/test_qtm_emulator.py",
+    "tests/test_experiment_scripts.py", "tests/backends/test_adaptive.py",
+]
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    """The files of :data:`HEAVY_FIRST` first, in its order; every test file's own order
+    kept (a stable sort)."""
+    missing = [f for f in HEAVY_FIRST if not (ROOT / f).is_file()]
+    if missing:
+        raise pytest.UsageError(f"tests/conftest.py: HEAVY_FIRST names {', '.join(missing)}, "
+                                "which is not there (renamed? update the list)")
+    rank = {ROOT / f: i for i, f in enumerate(HEAVY_FIRST)}
+    items.sort(key=lambda item: rank.get(Path(item.path).resolve(), len(rank)))
 
 # the property tests draw the same examples on every run, here and in CI, as every random
 # generator of the tests is seeded (a new finding then comes from a new test, not from luck)

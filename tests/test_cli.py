@@ -179,20 +179,26 @@ def test_replay_refuses_bad_arguments_in_one_line(tmp_path, args, message):
     assert proc.stderr.startswith(f"coloc-fg: error: {message}")
 
 
-@pytest.mark.parametrize(("sets", "message"), [
-    (["seeds=[-1]"], "seeds: expected distinct integers >= 0, got [-1]"),
-    (["seeds=[0,0]"], "seeds: expected distinct integers >= 0, got [0, 0]"),
-    (["seeds=[0,1"], "the value is not valid YAML (expected ',' or ']'"),
+#: runs that fail in a cell: one on two Dask workers, the others in this process, where
+#: they stop at the first cell (the same message, in a fraction of the time)
+IN_PROCESS = ["--workers", "1"]
+
+
+@pytest.mark.parametrize(("sets", "message", "engine"), [
+    (["seeds=[-1]"], "seeds: expected distinct integers >= 0, got [-1]", []),
+    (["seeds=[0,0]"], "seeds: expected distinct integers >= 0, got [0, 0]", []),
+    (["seeds=[0,1"], "the value is not valid YAML (expected ',' or ']'", []),
     (["mocap.dropout_fraction=0.999", "mocap.dropout_mean_s=100",
-      "calibration.compare=[paper]"], "samples; a calibration needs at least 100"),
+      "calibration.compare=[paper]"], "samples; a calibration needs at least 100",
+     ["--workers", "2"]),
     (["mocap.stream_start_s=1000", "calibration.compare=[paper]"],
-     "world_T_user1 has 0 measured samples; a calibration needs at least 100"),
+     "world_T_user1 has 0 measured samples; a calibration needs at least 100", IN_PROCESS),
     (["headset.reloc_per_min=6000", "headset.loss_s=[1000,1000]",
       "calibration.compare=[paper]"], "of the headset's frames are tracked; a calibration "
-     "needs 50 %"),
+     "needs 50 %", IN_PROCESS),
 ])
-def test_bad_runs_are_one_line_and_status_2(tmp_path, sets, message):
-    args = ["run", "--quiet", "--out", str(tmp_path / "o")]
+def test_bad_runs_are_one_line_and_status_2(tmp_path, sets, message, engine):
+    args = ["run", "--quiet", "--out", str(tmp_path / "o"), *engine]
     for s in sets:
         args += ["--set", s]
     proc = _run_cli(*args)

@@ -119,7 +119,7 @@ def test_fuzzed_packets_never_stop_the_server(chunks):
             writer.write(chunk)
         await writer.drain()
         good = QtmSource(host, port)
-        await good.run(idle_timeout_s=0.3)
+        await good.run(max_frames=60, idle_timeout_s=0.3)  # ends idle only if frames are lost
         writer.close()
         await emu.close()
         return good
