@@ -18,16 +18,15 @@ DATA = ROOT.parent / "shared" / "data"
 #: first: each of pytest-xdist's workers takes a whole file, the next in line when it is
 #: nearly done, so that these go first (``--no-loadscope-reorder``, pyproject.toml) and the
 #: short files even out the end; by file count, its default, the one-test files (the golden
-#: run's 100 s) came last, and one worker ran on alone
+#: run's two minutes and more) came last, and one worker ran on alone
 HEAVY_FIRST = [
-    "tests/backends/test_room_corner_factors.py", "tests/experiment/test_aruco.py",
-    "tests/backends/test_corner_factors.py", "tests/test_calibrate_cli.py",
-    "tests/backends/test_contract.py", "tests/experiment/test_golden.py",
-    "tests/experiment/test_recordings.py", "tests/experiment/test_aruco_room_cameras.py",
-    "tests/test_sweep.py", "tests/aruco/test_corner_calibration.py",
-    "tests/calibration/test_covariance.py", "tests/calibration/test_noise.py",
-    "tests/experiment/test_run.py", "tests/calibration/test_graph.py",
-    "tests/strategies/test_smoothed.py", "tests/io/test_qtm_emulator.py",
+    "tests/experiment/test_golden.py", "tests/experiment/test_aruco.py",
+    "tests/test_calibrate_cli.py", "tests/backends/test_corner_factors.py",
+    "tests/backends/test_contract.py", "tests/experiment/test_recordings.py",
+    "tests/experiment/test_aruco_room_cameras.py", "tests/backends/test_room_corner_factors.py",
+    "tests/aruco/test_corner_calibration.py", "tests/calibration/test_covariance.py",
+    "tests/calibration/test_noise.py", "tests/experiment/test_run.py", "tests/test_sweep.py",
+    "tests/calibration/test_graph.py", "tests/strategies/test_smoothed.py",
     "tests/test_experiment_scripts.py", "tests/backends/test_adaptive.py",
 ]
 
@@ -41,6 +40,7 @@ def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
                                 "which is not there (renamed? update the list)")
     rank = {ROOT / f: i for i, f in enumerate(HEAVY_FIRST)}
     items.sort(key=lambda item: rank.get(Path(item.path).resolve(), len(rank)))
+
 
 # the property tests draw the same examples on every run, here and in CI, as every random
 # generator of the tests is seeded (a new finding then comes from a new test, not from luck)

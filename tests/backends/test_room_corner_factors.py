@@ -131,10 +131,11 @@ def test_the_factor_on_refined_cameras_has_their_jacobians():
 
 @functools.cache  # the users are immutable; the noise-free one serves three tests
 def _session(noise: bool, seed=0, scenario="multi_user"):
+    """30 s of a user (each check below holds with a margin; 60 s took twice the time)."""
     exact = RoomCameras(pose_error_m=0.0, pose_error_deg=0.0)
     aruco = ArucoModel(setup="room_cameras", **({} if noise else dict(
         detection=EXACT, latency_jitter_ms=0.0, exposure_ms=0.0, room=exact)))
-    cfg = SimConfig(duration_s=60.0, headset=HeadsetModel(**({} if noise else STILL)),
+    cfg = SimConfig(duration_s=30.0, headset=HeadsetModel(**({} if noise else STILL)),
                     reference="aruco", aruco=aruco)
     return simulate(scenario, cfg, seed=seed, users=[0]).users[0]
 
@@ -147,7 +148,7 @@ def test_the_stream_keeps_each_corner_with_the_camera_that_saw_it():
     corners = ref.corners
     assert corners is not None and corners.cameras.shape == (4, 4, 4)
     measured = np.flatnonzero(ref.measured)
-    assert len(measured) > 1000
+    assert len(measured) > 0.8 * len(ref.measured)  # most image sets give a pose
     for k in measured[::50]:
         view = corners.view(k)
         assert len(view.points_xyz) == 4 * ref.markers[k]
@@ -173,7 +174,8 @@ def test_noise_free_corners_recover_the_alignment_and_mend_the_calibration(name)
     """A still alignment, exact corners: with the cube's offset turned 0.5 degrees about the
     eye (in roll and pitch, what the tilt corrects) and the clock 5 ms off, the corners put
     the alignment within 1 mm (worst; 0.1 mm on average) and mend both, where the poses on
-    the same calibration are off by more than 3 mm on average."""
+    the same calibration are off by more than 3 mm on average (measured, 30 s: 0.10 and 0.03
+    mm with the graph, 0.06 and 0.02 with the filter; the poses 4.4 and 5.3 mm)."""
     user = _session(noise=False)
     turn = geo.exp(np.radians([0.3, 0.4, 0.0]).tolist() + [0.0, 0.0, 0.0])
     assert_the_corners_mend(name, user, user.truth.body_T_eye @ turn, 0.0001)
@@ -184,8 +186,8 @@ def test_noise_free_corners_recover_the_alignment_and_mend_the_calibration(name)
 def test_noisy_corners_are_closer_than_the_poses(name, seed):
     """Detector noise, the cameras' calibration error (1 mm / 0.05 degrees), SLAM drift and
     jitter, the true offset: the corners, the cameras refined, at least 1.5x closer than the
-    poses, mean and 95th percentile (measured: the graph 2.6-3.9x and 2.1-4.6x, the filter
-    3.1-4.0x and 2.4-4.8x)."""
+    poses, mean and 95th percentile (measured: the graph 3.1-3.5x and 2.4-3.5x, the filter
+    3.4-3.8x and 3.4-3.7x)."""
     user = _session(noise=True, seed=seed)
     poses, corners = (_replay(make_backend(name, params, None), user,
                               user.truth.body_T_eye, 0.0)
@@ -196,12 +198,12 @@ def test_noisy_corners_are_closer_than_the_poses(name, seed):
 
 @functools.cache  # the user is immutable; it serves both backends
 def _cameras_off():
-    """Exact corners, a still headset, the cameras 2 mm / 0.1 degrees off; the user and the
-    rig (the cameras' true and calibrated poses)."""
+    """Exact corners, a still headset, the cameras 2 mm / 0.1 degrees off, 30 s; the user and
+    the rig (the cameras' true and calibrated poses)."""
     off = RoomCameras(pose_error_m=0.002, pose_error_deg=0.1)
     aruco = ArucoModel(setup="room_cameras", detection=EXACT, latency_jitter_ms=0.0,
                        exposure_ms=0.0, room=off)
-    cfg = SimConfig(duration_s=60.0, headset=HeadsetModel(**STILL), reference="aruco",
+    cfg = SimConfig(duration_s=30.0, headset=HeadsetModel(**STILL), reference="aruco",
                     aruco=aruco)
     return simulate("multi_user", cfg, seed=0, users=[0]).users[0], room_rig(aruco, 0)
 
@@ -210,10 +212,10 @@ def _cameras_off():
 def test_the_corners_mend_the_cameras_calibration(name):
     """Exact corners, a still headset, the cameras' room poses calibrated 2 mm / 0.1 degrees
     off (sigma per axis): refining the cameras (``refine_cameras``, the default) puts the
-    alignment at least 3x closer than the corners on the cameras as calibrated (measured:
-    2.2 vs 14.2 mm on average with the graph, 2.1 vs 14.5 with the filter) and takes the
-    cameras' rotation errors down by at least half on average (measured: 0.16 to 0.02
-    degrees with either)."""
+    alignment at least 3x closer than the corners on the cameras as calibrated (measured,
+    30 s: 2.8 vs 12.9 mm on average with the graph, 2.7 vs 12.9 with the filter) and takes
+    the cameras' rotation errors down by at least half on average (measured: 0.16 to 0.027
+    degrees with the graph, to 0.023 with the filter)."""
     user, rig = _cameras_off()
     refined = make_backend(name, {"factors": "corners"}, DriftModel())
     as_calibrated = make_backend(name, {"factors": "corners", "refine_cameras": False},
