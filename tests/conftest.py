@@ -18,10 +18,10 @@ DATA = ROOT.parent / "shared" / "data"
 #: first: each of pytest-xdist's workers takes a whole file, the next in line when it is
 #: nearly done, so that these go first (``--no-loadscope-reorder``, pyproject.toml) and the
 #: short files even out the end; by file count, its default, the one-test files (the golden
-#: run's two minutes and more) came last, and one worker ran on alone
+#: run's 100 s) came last, and one worker ran on alone
 HEAVY_FIRST = [
-    "tests/experiment/test_golden.py", "tests/experiment/test_aruco.py",
-    "tests/test_calibrate_cli.py", "tests/backends/test_corner_factors.py",
+    "tests/experiment/test_aruco.py", "tests/test_calibrate_cli.py",
+    "tests/backends/test_corner_factors.py", "tests/experiment/test_golden.py",
     "tests/backends/test_contract.py", "tests/experiment/test_recordings.py",
     "tests/experiment/test_aruco_room_cameras.py", "tests/backends/test_room_corner_factors.py",
     "tests/aruco/test_corner_calibration.py", "tests/calibration/test_covariance.py",

@@ -28,11 +28,9 @@ def _versions() -> str:
 
 def test_default_run_is_identical_row_for_row(tmp_path):
     out = tmp_path / "out"
-    # in this process (--workers 1): the engine moves no number (tests/test_sweep.py), and
-    # on two Dask workers the run took 1.5 times the CPU (232 against 158 s on 2 cores)
     proc = subprocess.run([sys.executable, "-m", "coloc_fg.cli", "run", "--out", str(out),
-                           "--quiet", "--set", "figures=false", "--workers", "1"],
-                          capture_output=True, text=True, timeout=1200, cwd=ROOT)
+                           "--quiet", "--set", "figures=false"], capture_output=True, text=True,
+                          timeout=1200, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr
     for name in ("results.csv", "calibration.csv"):
         want, got = _rows(GOLDEN / name), _rows(out / name)
