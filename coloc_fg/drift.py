@@ -87,8 +87,8 @@ def about_the_eye(var: FloatArray, yaw: float, cam_xyz: FloatArray) -> FloatArra
     world) whose translation varies by ``var[:3]`` at the eye and whose yaw varies by
     ``var[3]`` about the eye (``cam_xyz``, in the track frame; see :meth:`DriftModel.lever`):
     the drift's, and a measurement's (its yaw error turns it about the eye it was made at).
-    ``diag(var) + var[3] [j; 1] [j; 1]'`` with ``j`` the lever turned into the world, entry by
-    entry (every backend calls it per measurement)."""
+    ``diag(var[:3], 0) + var[3] [j; 1] [j; 1]'`` with ``j`` the lever turned into the world,
+    entry by entry (every backend calls it per measurement)."""
     c, s = math.cos(yaw), math.sin(yaw)
     u0, u1 = cam_xyz[1], -cam_xyz[0]  # DriftModel.lever
     return np.array(_lever_rows(var, (c * u0 - s * u1, s * u0 + c * u1, 0.0)), dtype=float)

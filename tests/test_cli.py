@@ -180,7 +180,7 @@ def test_replay_refuses_bad_arguments_in_one_line(tmp_path, args, message):
 
 
 #: runs that fail in a cell: one on two Dask workers, the others in this process, where
-#: they stop at the first cell (the same message, in a fraction of the time)
+#: they stop at the first cell (the same message, without a cluster to start)
 IN_PROCESS = ["--workers", "1"]
 
 
