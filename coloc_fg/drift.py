@@ -90,8 +90,9 @@ def about_the_eye(var: FloatArray, yaw: float, cam_xyz: FloatArray) -> FloatArra
     ``diag(var[:3], 0) + var[3] [j; 1] [j; 1]'`` with ``j`` the lever turned into the world,
     entry by entry (every backend calls it per measurement)."""
     c, s = math.cos(yaw), math.sin(yaw)
-    u0, u1 = cam_xyz[1], -cam_xyz[0]  # DriftModel.lever
-    return np.array(_lever_rows(var, (c * u0 - s * u1, s * u0 + c * u1, 0.0)), dtype=float)
+    u = DriftModel.lever(cam_xyz)
+    return np.array(_lever_rows(var, (c * u[0] - s * u[1], s * u[0] + c * u[1], 0.0)),
+                    dtype=float)
 
 
 def _lever_rows(var, j) -> list[list[float]]:
@@ -114,7 +115,7 @@ def about_the_eye_tangent(var: FloatArray, cam_xyz: FloatArray, level_sigma_rad:
                           ) -> FloatArray:
     """:func:`about_the_eye` as a Pose3 tangent covariance (6, 6), order (rx, ry, rz, tx, ty,
     tz), in the alignment's own (track) frame; roll and pitch held by ``level_sigma_rad``."""
-    rows = _lever_rows(var, (cam_xyz[1], -cam_xyz[0], 0.0))  # the lever in the track frame
+    rows = _lever_rows(var, DriftModel.lever(cam_xyz))  # the lever in the track frame
     q = np.zeros((6, 6))
     q[0, 0] = q[1, 1] = level_sigma_rad**2
     q[2:, 2:] = [[rows[i][k] for k in _YAW_FIRST] for i in _YAW_FIRST]
