@@ -2,7 +2,7 @@
 (``graph_corners``), with the markers measured and placed by hand.
 
     python experiments/corner_calibration.py [--seeds 0 1 2 3 4 5]
-        [--placements 0 0.01 0.03 0.10] [--seconds 60] [--workers 2]
+        [--placements 0 0.01 0.03 0.10] [--seconds 60] [--workers 2] [--keyframe-s 0.1]
 
 Per seed and placement error ``p`` (the markers but the anchors shifted in the wall's plane
 by ``p`` metres and turned by ``100 p`` degrees, sigma per axis: 0.01 is 1 cm and 1 degree,
@@ -13,8 +13,11 @@ hand they are mapped first (``coloc_fg.aruco.mapping``, a 5 mm wall prior) and t
 solved again on the map; then the
 ``graph`` calibrates on the poses and ``graph_corners`` on the corners, mapping the markers
 along. Prints, per placement, the mean and worst error of each one's ``eye_T_camera`` (and,
-mapped, of the markers' positions two-step and joint) over the seeds, and the seconds each
-calibration took (on a worker: the other workers share the machine). Each recording is a
+mapped, of the markers' positions two-step and joint) over the seeds; how honest each one's
+covariance of it is, the mean over the seeds of the normalised estimation error squared of
+its translation and of its rotation (each 3 if the covariance is honest); and the seconds
+each calibration took (on a worker: the other workers share the machine). ``--keyframe-s``:
+the length of ``graph_corners``' alignment keyframes (by default its own). Each recording is a
 task of a local Dask cluster (``--workers`` processes of one thread).
 """
 
@@ -28,11 +31,12 @@ from pathlib import Path
 import numpy as np
 
 from coloc_fg import geometry as geo
-from coloc_fg.aruco.corner_calibration import CornerRecording, calibrate_on_corners
+from coloc_fg.aruco.corner_calibration import KEYFRAME_S, CornerRecording, calibrate_on_corners
 from coloc_fg.aruco.mapping import MappingParams, map_markers
 from coloc_fg.aruco.stream import relocated
 from coloc_fg.calibration import calibrate
 from coloc_fg.config import load_config
+from coloc_fg.experiment.calibrations import normalised_errors
 from coloc_fg.sim import SimConfig, simulate
 from coloc_fg.sim.scenario import CALIBRATION, placed_layout
 
@@ -44,8 +48,10 @@ def _marker_errors_m(layout, truth, rows) -> np.ndarray:
     return np.linalg.norm(miss[:, :3, 3], axis=1)
 
 
-def one(seed: int, placement: float, seconds: float) -> dict[str, np.ndarray | float]:
-    """The errors of one recording: eye_T_camera [m, deg] by each method, markers [m]."""
+def one(seed: int, placement: float, seconds: float, keyframe_s: float = KEYFRAME_S
+        ) -> dict[str, np.ndarray | float]:
+    """The errors of one recording: eye_T_camera [m, deg] by each method and their NEES,
+    markers [m]."""
     mapping = placement > 0
     cfg = load_config(CONFIG, [f"aruco.layout.placement_error_m={placement}",
                                f"aruco.layout.placement_error_deg={100 * placement}",
@@ -69,7 +75,8 @@ def one(seed: int, placement: float, seconds: float) -> dict[str, np.ndarray | f
                       tracked=rec.headset.tracked, noise="data")
     t1 = time.perf_counter()
     out = calibrate_on_corners([CornerRecording(rec.headset.track_T_eye, stream, camera, graph)],
-                               planned, params, map_markers=mapping, start_layout=start_layout)
+                               planned, params, map_markers=mapping, start_layout=start_layout,
+                               keyframe_s=keyframe_s)
     t2 = time.perf_counter()
     truth = rec.truth.body_T_eye
     res = out.results[0]
@@ -78,6 +85,8 @@ def one(seed: int, placement: float, seconds: float) -> dict[str, np.ndarray | f
         "corners_m": res.errors(truth)[0], "corners_deg": res.errors(truth)[1],
         "corners_sigma_m": float(np.sqrt(np.trace(res.body_T_eye_cov[3:, 3:]))),
         "graph_s": t1 - t0, "corners_s": t2 - t1}
+    for name, got in (("graph", graph), ("corners", res)):
+        _, figures[f"{name}_nees_t"], figures[f"{name}_nees_r"] = normalised_errors(got, truth)
     if mapping:
         placed = placed_layout(model, seed)
         rows = np.flatnonzero(two_step.mapped & out.markers.mapped)
@@ -92,19 +101,23 @@ def main() -> None:
     parser.add_argument("--placements", type=float, nargs="+", default=[0.0, 0.01, 0.03, 0.10])
     parser.add_argument("--seconds", type=float, default=60.0)
     parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--keyframe-s", type=float, default=KEYFRAME_S)
     args = parser.parse_args()
     if args.workers < 1 or args.seconds < 10 or not args.seeds \
-            or any(not 0 <= p <= 0.3 for p in args.placements):
-        parser.error("--workers takes 1 or more, --seconds 10 or more, --placements 0-0.3 [m]")
+            or any(not 0 <= p <= 0.3 for p in args.placements) \
+            or not 0.01 <= args.keyframe_s <= 5.0:
+        parser.error("--workers takes 1 or more, --seconds 10 or more, --placements 0-0.3 [m], "
+                     "--keyframe-s 0.01-5 [s]")
     from distributed import Client, LocalCluster
 
     with LocalCluster(n_workers=args.workers, threads_per_worker=1, processes=True,
                       dashboard_address=None) as cluster, Client(cluster) as client:
-        jobs = {(p, s): client.submit(one, s, p, args.seconds, pure=False)
+        jobs = {(p, s): client.submit(one, s, p, args.seconds, args.keyframe_s, pure=False)
                 for p in args.placements for s in args.seeds}
         results = {key: job.result() for key, job in jobs.items()}
     print(f"eye_T_camera of {args.seconds:g} s calibration recordings, seeds "
-          f"{' '.join(map(str, args.seeds))}: mean / worst over the seeds")
+          f"{' '.join(map(str, args.seeds))} (graph_corners' keyframes {args.keyframe_s:g} s): "
+          "mean / worst over the seeds")
     for p in args.placements:
         got = [results[(p, s)] for s in args.seeds]
 
@@ -113,11 +126,17 @@ def main() -> None:
             digits = 2 if scale > 1 else 3
             return f"{v.mean():.{digits}f} / {v.max():.{digits}f}"
 
+        def mean(key, got=got):
+            return f"{np.mean([g[key] for g in got]):.2f}"
+
         where = f"placed {100 * p:g} cm, {100 * p:g} deg off" if p else "measured"
         print(f"markers {where}:")
         print(f"  graph (poses)          {stat('graph_m')} mm, {stat('graph_deg', 1.0)} deg")
         print(f"  graph_corners          {stat('corners_m')} mm, {stat('corners_deg', 1.0)} deg"
               f" (its sigma {stat('corners_sigma_m')} mm)")
+        print(f"  NEES (3 if honest), translation / rotation: graph "
+              f"{mean('graph_nees_t')} / {mean('graph_nees_r')}, graph_corners "
+              f"{mean('corners_nees_t')} / {mean('corners_nees_r')}")
         if p:
             print(f"  markers, two-step map  {stat('two_step_markers_m')} mm")
             print(f"  markers, graph_corners {stat('joint_markers_m')} mm")

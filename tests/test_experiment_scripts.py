@@ -41,20 +41,26 @@ def test_fit_detection_model_compares_and_saves_the_rendered_cells(tmp_path):
 
 
 def test_corner_calibration_compares_the_two_graphs():
-    """One seed, one placement, a 20 s recording on one worker: both calibrations' errors
-    and the markers' (the figures mean little at that size)."""
+    """One seed, one placement, a 20 s recording on one worker, graph_corners' keyframes as
+    given: both calibrations' errors, their NEES and the markers' (the figures mean little
+    at that size)."""
     proc = subprocess.run([sys.executable, str(ROOT / "experiments" / "corner_calibration.py"),
                            "--seeds", "0", "--placements", "0.03", "--seconds", "20",
-                           "--workers", "1"], capture_output=True, text=True, timeout=600)
+                           "--workers", "1", "--keyframe-s", "0.25"],
+                          capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.strip().splitlines()
-    assert lines[0].startswith("eye_T_camera of 20 s calibration recordings, seeds 0")
+    assert lines[0].startswith("eye_T_camera of 20 s calibration recordings, seeds 0 "
+                               "(graph_corners' keyframes 0.25 s)")
     assert lines[1] == "markers placed 3 cm, 3 deg off:"
     errors = {line.split()[0]: float(re.search(r"[\d.]+ / ([\d.]+) mm", line).group(1))
               for line in lines[2:4]}  # the worst, mm
     assert set(errors) == {"graph", "graph_corners"} and max(errors.values()) < 5.0
-    assert "markers, two-step map" in lines[4] and "markers, graph_corners" in lines[5]
-    assert lines[6].startswith("  seconds a recording: graph ")
+    nees = re.fullmatch(r"  NEES \(3 if honest\), translation / rotation: graph ([\d.]+) / "
+                        r"([\d.]+), graph_corners ([\d.]+) / ([\d.]+)", lines[4])
+    assert nees and all(float(v) > 0 for v in nees.groups())
+    assert "markers, two-step map" in lines[5] and "markers, graph_corners" in lines[6]
+    assert lines[7].startswith("  seconds a recording: graph ")
 
 
 def test_learned_corner_sigma_prints_each_runs_sigma():

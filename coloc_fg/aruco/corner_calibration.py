@@ -60,9 +60,16 @@ from .mapping import MappingParams, MarkerMap, marker_poses, priors
 from .markers import MarkerLayout
 from .stream import MarkerStream
 
-#: keyframe length of the alignment chain [s]: the drift within one is far below a corner's
-#: noise, and a longer one leaves fewer unknowns
-KEYFRAME_S = 0.5
+#: keyframe length of the alignment chain [s], the ``graph`` calibration's own. Each image's
+#: tie to its keyframe takes the drift within the keyframe as noise of its own, but the
+#: images of a keyframe share that one random walk: the keyframes are short enough for it
+#: to be small against the headset's white noise (at 0.5 s, about 1 mm at a walk,
+#: eye_T_camera's covariance was too small by half: NEES 10.3 on 6 degrees of freedom)
+KEYFRAME_S = 0.05
+#: the least corner noise the covariances assume [px]: a noise-free recording's misses are
+#: near 0, and at 0.01 px the system is too ill-conditioned for gtsam's elimination (it
+#: failed so on short keyframes)
+MIN_SIGMA_PX = 0.05
 #: the clock search: every n-th image, the offsets' spacing [s], rounds at most, and how far
 #: from the start's offset it may go [s] (the images used are those paired that far either
 #: way, the same at every offset tried)
@@ -335,7 +342,7 @@ def calibrate_on_corners(recordings: Sequence[CornerRecording], layout: MarkerLa
     rms = float(np.sqrt(np.mean(_misses(corners, result) ** 2)))
     # the covariances with the corners' noise as their misses measure it
     measured, _, _ = _graph(recordings, users, layout, anchor, mapped, seen, p, start_layout,
-                            gtsam.noiseModel.Isotropic.Sigma(2, max(rms, 0.01)))
+                            gtsam.noiseModel.Isotropic.Sigma(2, max(rms, MIN_SIGMA_PX)))
     marginals = gtsam.Marginals(measured, result)
     out = []
     for u, (rec, user) in enumerate(zip(recordings, users, strict=True)):

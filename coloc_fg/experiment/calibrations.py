@@ -99,6 +99,18 @@ def _calibrate_all(cfg: ExperimentConfig, recordings: list[SimUser],
     return out
 
 
+def normalised_errors(res: CalibrationResult, truth: FloatArray) -> tuple[float, float, float]:
+    """The normalised estimation errors squared of a calibration with a covariance: of its
+    6-DoF error ``Log(inverse(body_T_eye) @ truth)`` (chi-square with 6 degrees of freedom if
+    the covariance is honest), of its translation and of its rotation (each in its own block
+    of the covariance: 3)."""
+    cov = np.asarray(res.body_T_eye_cov)
+    err = geo.log(geo.inverse(res.body_T_eye) @ truth)
+    return (float(err @ np.linalg.solve(cov, err)),
+            float(err[3:] @ np.linalg.solve(cov[3:, 3:], err[3:])),
+            float(err[:3] @ np.linalg.solve(cov[:3, :3], err[:3])))
+
+
 def predicted_errors(res: CalibrationResult, truth: FloatArray, clock_error_s: float
                      ) -> list[tuple[str, float, str]]:
     """What a calibration with covariances (the graph) predicts of its own error, and how
@@ -110,10 +122,9 @@ def predicted_errors(res: CalibrationResult, truth: FloatArray, clock_error_s: f
     if res.body_T_eye_cov is None:
         return []
     cov = np.asarray(res.body_T_eye_cov)
-    err = geo.log(geo.inverse(res.body_T_eye) @ truth)
     rows = [("calib_translation_sigma", float(np.sqrt(np.trace(cov[3:, 3:]))), "m"),
             ("calib_rotation_sigma", float(np.degrees(np.sqrt(np.trace(cov[:3, :3])))), "deg"),
-            ("calib_nees", float(err @ np.linalg.solve(cov, err)), "1")]
+            ("calib_nees", normalised_errors(res, truth)[0], "1")]
     if res.clock_offset_sigma_s:
         rows += [("clock_offset_sigma", 1000 * res.clock_offset_sigma_s, "ms"),
                  ("clock_offset_nees", float((clock_error_s / res.clock_offset_sigma_s) ** 2),

@@ -138,9 +138,9 @@ def test_a_marker_the_corners_see_too_rarely_keeps_its_start():
 def test_a_calibration_recording_with_hand_placed_markers():
     """Seed 0's room, its markers 3 cm / 3 degrees off their plan (2 mm off the wall), one
     user's 60 s calibration recording in the fast mode, a 5 mm wall prior: the two-step
-    map, the ``graph`` on its poses, then ``graph_corners``. Measured: eye_T_camera 0.70 mm
-    off (the graph's 1.24 mm), its sigma 0.66 mm; the markers 1.13 mm off on average and
-    3.05 mm at worst (the two-step map's 1.35 / 3.30)."""
+    map, the ``graph`` on its poses, then ``graph_corners``. Measured: eye_T_camera 0.71 mm
+    off (the graph's 1.24 mm), its sigma 0.94 mm; the markers 1.15 mm off on average and
+    3.25 mm at worst (the two-step map's 1.35 / 3.30)."""
     model = ArucoModel(layout=LayoutSpec(placement_error_m=0.03, placement_error_deg=3.0,
                                          wall_error_m=0.002))
     rec = simulate(CALIBRATION, SimConfig(duration_s=60.0, reference="aruco", aruco=model),
