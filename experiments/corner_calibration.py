@@ -2,7 +2,7 @@
 (``graph_corners``), with the markers measured and placed by hand.
 
     python experiments/corner_calibration.py [--seeds 0 1 2 3 4 5]
-        [--placements 0 0.01 0.03 0.10] [--seconds 60] [--workers 2] [--keyframe-s 0.1]
+        [--placements 0 0.01 0.03 0.10] [--seconds 60] [--workers 2] [--keyframe-s 0.05]
 
 Per seed and placement error ``p`` (the markers but the anchors shifted in the wall's plane
 by ``p`` metres and turned by ``100 p`` degrees, sigma per axis: 0.01 is 1 cm and 1 degree,
