@@ -37,10 +37,15 @@ per axis), seen across as the cameras see the same cube. The pose still gates an
 relocalisations (fixed cameras' corners: the level alignment they put on the cameras as
 refined, :func:`~.corner_factors.level_alignment`, since the fused pose rests on them as
 calibrated), and measurements without corners (mocap) still enter as poses.
+
+gtsam's smoother fails in its own bookkeeping on some graphs of many segments that share the
+session's states (``BOOKKEEPING``); the backend then starts a new one from its estimates and
+their marginals (:meth:`GtsamFixedLag._restart`) and warns.
 """
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -56,6 +61,15 @@ from .level import LevelFilter, Measurement
 _FREE = 1e3
 #: the sigma of the tilt's yaw [rad] and position [m] (``refine_tilt``): held
 _HELD = 1e-5
+#: what gtsam's fixed-lag smoother says when its marginalisation's own bookkeeping fails on
+#: a graph that is well posed (on some graphs of many segments that share the session's
+#: states; borglab/gtsam#1890, #2478): the backend starts a new smoother (:meth:`_restart`)
+BOOKKEEPING = ("from the variable index that are not unused", "is not in this VectorValues")
+
+
+def _first_sentence(exc: Exception) -> str:
+    """gtsam's message's first sentence, on one line (its messages span lines)."""
+    return " ".join(str(exc).split(".")[0].split())
 
 
 class GtsamFixedLag(LevelFilter):
@@ -100,6 +114,10 @@ class GtsamFixedLag(LevelFilter):
         #: the keys of the session's corrections (``refine_tilt``, ``refine_clock``)
         self.tilt_key = gtsam.symbol("c", 0)
         self.dt_key = gtsam.symbol("d", 0)
+        #: headset times [s] at which gtsam's smoother failed and a new one took over
+        self.restarts: list[float] = []
+        #: the newest states' estimates and covariances, by key (:meth:`_remember`)
+        self._last: dict[int, tuple] = {}
 
     def _measurement_noise(self, m: Measurement):
         """A measurement's noise: its yaw turns it about its eye
@@ -164,10 +182,12 @@ class GtsamFixedLag(LevelFilter):
         try:
             self.smoother.update(self.pending, self.pending_values, self.pending_stamps)
         except (RuntimeError, ValueError) as exc:  # gtsam: an ill-posed system, or its
-            # marginalisation's bookkeeping failing (its message spans lines)
-            first = " ".join(str(exc).split(".")[0].split())
-            raise ColocError(f"{self.name}: the smoother failed ({first}); check the "
-                             "backend's params") from None
+            # marginalisation's bookkeeping failing
+            first = _first_sentence(exc)
+            if not (any(text in first for text in BOOKKEEPING) and self._can_restart()):
+                raise ColocError(f"{self.name}: the smoother failed ({first}); check the "
+                                 "backend's params") from None
+            self._restart(newest, first)
         self.pending = self.g.NonlinearFactorGraph()
         self.pending_values = self.g.Values()
         self.pending_stamps = {}
@@ -180,6 +200,57 @@ class GtsamFixedLag(LevelFilter):
         for c in self.camera_corrections:
             self.camera_corrections[c] = self.smoother.calculateEstimatePose3(
                 self._camera_key(c)).matrix()
+        self._remember(pose)
+
+    def _remember(self, pose) -> None:
+        """With the session's states (corners), the newest keyframe's and their estimates
+        and marginal covariances, for :meth:`_restart` (about 3 % of the backend's time)."""
+        g = self.g
+        if self.tilt is None and self.dt is None and not self.camera_corrections:
+            return  # poses alone: their segments share no state, and none has failed so
+        last = {self.key: pose}
+        if self.tilt is not None:
+            last[self.tilt_key] = g.Pose3(self.tilt)
+        if self.dt is not None:
+            last[self.dt_key] = np.array([self.dt])
+        for c, correction in self.camera_corrections.items():
+            last[self._camera_key(c)] = g.Pose3(correction)
+        self._last = {key: (value, self.smoother.marginalCovariance(key))
+                      for key, value in last.items()}
+
+    def _can_restart(self) -> bool:
+        """Does :meth:`_restart` have every state the pending factors rest on?"""
+        keys = self.pending.keys()  # held: iterating gtsam's temporary KeySet crashes
+        return all(self.pending_values.exists(k) or k in self._last for k in list(keys))
+
+    def _restart(self, newest: float, why: str) -> None:
+        """A new smoother in place of one whose own bookkeeping failed (``BOOKKEEPING``) as
+        it took the pending factors: they go into the new one, and the states they rest on
+        that it does not have (the keyframe before them, the session's states) at their last
+        estimates, each with a prior of its last marginal covariance (what was learned of
+        them is kept; how they were correlated is not). Warns once per backend; the headset
+        times of the restarts are in :attr:`restarts`."""
+        g, p = self.g, self.params
+        self.restarts.append(newest)
+        if len(self.restarts) == 1:
+            warnings.warn(f"{self.name}: gtsam's fixed-lag smoother failed ({why}) at t = "
+                          f"{newest:.3f} s; started a new one from the estimate", stacklevel=2)
+        self.smoother = g.IncrementalFixedLagSmoother(p.lag_s, g.ISAM2Params())
+        keys = self.pending.keys()  # held: iterating gtsam's temporary KeySet crashes
+        for key in list(keys):
+            if self.pending_values.exists(key):
+                continue
+            value, cov = self._last[key]
+            self.pending_values.insert(key, value)
+            prior = g.PriorFactorPose3 if isinstance(value, g.Pose3) else g.PriorFactorVector
+            self.pending.add(prior(key, value, g.noiseModel.Gaussian.Covariance(cov)))
+            self.pending_stamps[key] = newest
+        try:
+            self.smoother.update(self.pending, self.pending_values, self.pending_stamps)
+        except (RuntimeError, ValueError) as exc:
+            first = _first_sentence(exc)
+            raise ColocError(f"{self.name}: the smoother failed ({why}), and again when "
+                             f"started anew ({first})") from None
 
     def restart(self) -> None:
         self.new_segment = True
