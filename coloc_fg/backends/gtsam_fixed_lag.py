@@ -65,6 +65,9 @@ _HELD = 1e-5
 #: a graph that is well posed (on some graphs of many segments that share the session's
 #: states; borglab/gtsam#1890, #2478): the backend starts a new smoother (:meth:`_restart`)
 BOOKKEEPING = ("from the variable index that are not unused", "is not in this VectorValues")
+#: the marginals a restart puts on the session's states are at most this old [s] (headset
+#: time; the keyframe's are the newest)
+REMEMBER_S = 1.0
 
 
 def _first_sentence(exc: Exception) -> str:
@@ -116,8 +119,12 @@ class GtsamFixedLag(LevelFilter):
         self.dt_key = gtsam.symbol("d", 0)
         #: headset times [s] at which gtsam's smoother failed and a new one took over
         self.restarts: list[float] = []
-        #: the newest states' estimates and covariances, by key (:meth:`_remember`)
-        self._last: dict[int, tuple] = {}
+        #: marginal covariances for a restart, by key (None: the newest keyframe's), the
+        #: headset time the session's are of, and the keyframe solved last
+        #: (:meth:`_remember`)
+        self._marginals: dict[int | None, np.ndarray] = {}
+        self._marginals_t = -np.inf
+        self._solved: int | None = None
 
     def _measurement_noise(self, m: Measurement):
         """A measurement's noise: its yaw turns it about its eye
@@ -200,47 +207,63 @@ class GtsamFixedLag(LevelFilter):
         for c in self.camera_corrections:
             self.camera_corrections[c] = self.smoother.calculateEstimatePose3(
                 self._camera_key(c)).matrix()
-        self._remember(pose)
+        self._remember()
 
-    def _remember(self, pose) -> None:
-        """With the session's states (corners), the newest keyframe's and their estimates
-        and marginal covariances, for :meth:`_restart` (about 3 % of the backend's time)."""
+    def _session_values(self) -> dict:
+        """The session's states by key, at their estimates, as gtsam values."""
         g = self.g
-        if self.tilt is None and self.dt is None and not self.camera_corrections:
-            return  # poses alone: their segments share no state, and none has failed so
-        last = {self.key: pose}
+        values = {}
         if self.tilt is not None:
-            last[self.tilt_key] = g.Pose3(self.tilt)
+            values[self.tilt_key] = g.Pose3(self.tilt)
         if self.dt is not None:
-            last[self.dt_key] = np.array([self.dt])
+            values[self.dt_key] = np.array([self.dt])
         for c, correction in self.camera_corrections.items():
-            last[self._camera_key(c)] = g.Pose3(correction)
-        self._last = {key: (value, self.smoother.marginalCovariance(key))
-                      for key, value in last.items()}
+            values[self._camera_key(c)] = g.Pose3(correction)
+        return values
+
+    def _remember(self) -> None:
+        """With the session's states (corners), the marginal covariances of the newest
+        keyframe (after every update) and of the session's states (as one joins, and once
+        every ``REMEMBER_S``: theirs change slowly), for :meth:`_restart`."""
+        session = self._session_values()
+        if not session:
+            return  # poses alone: their segments share no state, and none has failed so
+        marginal = self.smoother.marginalCovariance
+        if session.keys() - self._marginals.keys() \
+                or self.key_t - self._marginals_t >= REMEMBER_S:
+            self._marginals.update({key: marginal(key) for key in session})
+            self._marginals_t = self.key_t
+        self._marginals[None] = marginal(self.key)
+        self._solved = self.key
 
     def _can_restart(self) -> bool:
         """Does :meth:`_restart` have every state the pending factors rest on?"""
         keys = self.pending.keys()  # held: iterating gtsam's temporary KeySet crashes
-        return all(self.pending_values.exists(k) or k in self._last for k in list(keys))
+        return all(self.pending_values.exists(k) or k in self._marginals
+                   or (k == self._solved and None in self._marginals) for k in list(keys))
 
     def _restart(self, newest: float, why: str) -> None:
         """A new smoother in place of one whose own bookkeeping failed (``BOOKKEEPING``) as
         it took the pending factors: they go into the new one, and the states they rest on
         that it does not have (the keyframe before them, the session's states) at their last
-        estimates, each with a prior of its last marginal covariance (what was learned of
-        them is kept; how they were correlated is not). Warns once per backend; the headset
-        times of the restarts are in :attr:`restarts`."""
+        estimates, each with a prior of its marginal covariance as last remembered (what was
+        learned of them is kept; how they were correlated is not). Warns once per backend;
+        the headset times of the restarts are in :attr:`restarts`."""
         g, p = self.g, self.params
         self.restarts.append(newest)
         if len(self.restarts) == 1:
             warnings.warn(f"{self.name}: gtsam's fixed-lag smoother failed ({why}) at t = "
                           f"{newest:.3f} s; started a new one from the estimate", stacklevel=2)
         self.smoother = g.IncrementalFixedLagSmoother(p.lag_s, g.ISAM2Params())
+        session = self._session_values()
         keys = self.pending.keys()  # held: iterating gtsam's temporary KeySet crashes
         for key in list(keys):
             if self.pending_values.exists(key):
                 continue
-            value, cov = self._last[key]
+            if key == self._solved:
+                value, cov = self._pose3(*self.current), self._marginals[None]
+            else:
+                value, cov = session[key], self._marginals[key]
             self.pending_values.insert(key, value)
             prior = g.PriorFactorPose3 if isinstance(value, g.Pose3) else g.PriorFactorVector
             self.pending.add(prior(key, value, g.noiseModel.Gaussian.Covariance(cov)))
