@@ -9,7 +9,9 @@ run`` makes them; ``--set`` as ``coloc-fg run``'s) with ``smoothed`` on the head
 corners, the sigma learned, in the graph (``gtsam_fixed_lag``) and in the Kalman filter
 (``filterpy_kf``), and prints per run the sigma each ends the run with, then its mean and
 range over the runs. The session runs each strategy as ``coloc-fg run`` does, so its
-``ate_rmse`` is the run's (printed too, in cm).
+``ate_rmse`` is the run's (printed too, in cm). With each run: how far the calibrated clock
+offset is off the simulated one, and how far each backend's offset is when the run ends,
+its correction (``refine_clock``) included, both at the calibration's epoch [ms].
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from coloc_fg.clock import as_clock
 from coloc_fg.config import load_config
 from coloc_fg.experiment.calibrations import calibrate_run
 from coloc_fg.experiment.cell import sim_config, with_oracle
@@ -49,7 +52,8 @@ def main(argv: list[str] | None = None) -> None:
     overrides = [*args.set, _strategies()] + ([f"seeds={args.seeds}"] if args.seeds else [])
     cfg = load_config(args.config, overrides)
     sigmas: dict[str, list[float]] = {name: [] for name in BACKENDS}
-    print(f"the corners' sigma learned [px] (and ate_rmse [cm]), {args.config}")
+    print(f"the corners' sigma learned [px], the clock offset's error [ms] (and ate_rmse "
+          f"[cm]), {args.config}")
     for cell in plan(cfg):
         spec = cell.scenario
         if spec.name not in args.scenarios or spec.motion == "multi_user":
@@ -58,15 +62,21 @@ def main(argv: list[str] | None = None) -> None:
                       run=cell.run)
         (body_T_eye, clock), *_ = calibrate_run(cfg, spec, sc, cell.seed, cell.run,
                                                 cell.run_id)[0]
-        user, line = sc.users[0], f"{spec.name} seed {cell.seed}:"
+        epoch = as_clock(clock).epoch_s
+        truth = cfg.reference_model.clock.offset_at(epoch)
+        user = sc.users[0]
+        line = (f"{spec.name} seed {cell.seed}: calibrated clock "
+                f"{1000 * (as_clock(clock).offset_s - truth):+.1f} ms;")
         for sspec in cfg.strategies:
             strategy = make_strategy(sspec.name, with_oracle(sspec.params, cfg), "strategy")
             res = run_session(user.headset.track_T_eye, user.headset.tracked, user.reference,
                               strategy, body_T_eye, clock, cfg.session.loss_timeout_s)
-            sigma = strategy.backend.status().corner_sigma_px
-            sigmas[sspec.column].append(sigma)
+            status = strategy.backend.status()
+            sigmas[sspec.column].append(status.corner_sigma_px)
             ate = ate_paired(user.truth.world_T_eye[res.active], res.displayed[res.active])
-            line += f"  {sspec.column} {sigma:.3f} ({100 * ate.rmse_m:.2f})"
+            line += (f"  {sspec.column} {status.corner_sigma_px:.3f} px, clock "
+                     f"{1000 * (status.clock_offset_s - truth):+.1f} ms "
+                     f"({100 * ate.rmse_m:.2f})")
         print(line, flush=True)
     for name, values in sigmas.items():
         if values:

@@ -65,7 +65,8 @@ def test_corner_calibration_compares_the_two_graphs():
 
 def test_learned_corner_sigma_prints_each_runs_sigma():
     """One seed, line repeated once: each backend's sigma learned from the corners' misses is
-    about the detector's (0.2-1.5 px; measured: 0.54 and 0.46 px), and its summary line."""
+    about the detector's (0.2-1.5 px; measured: 0.54 and 0.46 px), its clock and the
+    calibration's, and the summary lines."""
     proc = subprocess.run([sys.executable, str(ROOT / "experiments" / "learned_corner_sigma.py"),
                            "--seeds", "0", "--set", "scenarios=[{name: line, repetitions: 1}]",
                            "--set", "calibration.compare=[]"],
@@ -73,9 +74,13 @@ def test_learned_corner_sigma_prints_each_runs_sigma():
     assert proc.returncode == 0, proc.stderr
     lines = proc.stdout.strip().splitlines()
     assert lines[0].startswith("the corners' sigma learned [px]") and len(lines) == 4
-    found = re.findall(r"(gtsam_fixed_lag|filterpy_kf) ([\d.]+) \(([\d.]+)\)", lines[1])
-    assert lines[1].startswith("line seed 0:") and [f[0] for f in found] == [
-        "gtsam_fixed_lag", "filterpy_kf"]
-    assert all(0.2 < float(sigma) < 1.5 and float(ate) < 1.5 for _, sigma, ate in found)
+    calibrated = re.match(r"line seed 0: calibrated clock ([+-][\d.]+) ms;", lines[1])
+    found = re.findall(r"(gtsam_fixed_lag|filterpy_kf) ([\d.]+) px, clock ([+-][\d.]+) ms "
+                       r"\(([\d.]+)\)", lines[1])
+    assert calibrated and [f[0] for f in found] == ["gtsam_fixed_lag", "filterpy_kf"]
+    assert all(0.2 < float(sigma) < 1.5 and float(ate) < 1.5 for _, sigma, _, ate in found)
+    # the corners mend the clock: each backend's closer to the simulated than the calibration
+    # (measured: -5.1 ms calibrated, -3.2 and -3.1 ms at the end)
+    assert all(abs(float(left)) < abs(float(calibrated.group(1))) for _, _, left, _ in found)
     assert lines[2].startswith(f"gtsam_fixed_lag: mean {found[0][1]} px")
     assert lines[3].endswith("over 1 runs")

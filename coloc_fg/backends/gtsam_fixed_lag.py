@@ -227,7 +227,7 @@ class GtsamFixedLag(LevelFilter):
         every ``REMEMBER_S``: theirs change slowly), for :meth:`_restart`."""
         session = self._session_values()
         if not session:
-            return  # poses alone: their segments share no state, and none has failed so
+            return  # poses alone: no state spans segments, and no such failure was seen
         marginal = self.smoother.marginalCovariance
         if session.keys() - self._marginals.keys() \
                 or self.key_t - self._marginals_t >= REMEMBER_S:
