@@ -62,11 +62,11 @@ def main(argv: list[str] | None = None) -> None:
                       run=cell.run)
         (body_T_eye, clock), *_ = calibrate_run(cfg, spec, sc, cell.seed, cell.run,
                                                 cell.run_id)[0]
-        epoch = as_clock(clock).epoch_s
-        truth = cfg.reference_model.clock.offset_at(epoch)
+        calibrated = as_clock(clock)
+        truth = cfg.reference_model.clock.offset_at(calibrated.epoch_s)
         user = sc.users[0]
         line = (f"{spec.name} seed {cell.seed}: calibrated clock "
-                f"{1000 * (as_clock(clock).offset_s - truth):+.1f} ms;")
+                f"{1000 * (calibrated.offset_s - truth):+.1f} ms;")
         for sspec in cfg.strategies:
             strategy = make_strategy(sspec.name, with_oracle(sspec.params, cfg), "strategy")
             res = run_session(user.headset.track_T_eye, user.headset.tracked, user.reference,
