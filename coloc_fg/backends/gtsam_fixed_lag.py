@@ -65,9 +65,6 @@ _HELD = 1e-5
 #: a graph that is well posed (on some graphs of many segments that share the session's
 #: states; borglab/gtsam#1890, #2478): the backend starts a new smoother (:meth:`_restart`)
 BOOKKEEPING = ("from the variable index that are not unused", "is not in this VectorValues")
-#: the marginals a restart puts on the session's states are at most this old [s] (headset
-#: time; the keyframe's are the newest)
-REMEMBER_S = 1.0
 
 
 def _first_sentence(exc: Exception) -> str:
@@ -119,11 +116,9 @@ class GtsamFixedLag(LevelFilter):
         self.dt_key = gtsam.symbol("d", 0)
         #: headset times [s] at which gtsam's smoother failed and a new one took over
         self.restarts: list[float] = []
-        #: marginal covariances for a restart, by key (None: the newest keyframe's), the
-        #: headset time the session's are of, and the keyframe solved last
-        #: (:meth:`_remember`)
+        #: the marginal covariances for a restart, by key (None: the newest keyframe's), and
+        #: that keyframe's key (:meth:`_remember`)
         self._marginals: dict[int | None, np.ndarray] = {}
-        self._marginals_t = -np.inf
         self._solved: int | None = None
 
     def _measurement_noise(self, m: Measurement):
@@ -222,17 +217,13 @@ class GtsamFixedLag(LevelFilter):
         return values
 
     def _remember(self) -> None:
-        """With the session's states (corners), the marginal covariances of the newest
-        keyframe (after every update) and of the session's states (as one joins, and once
-        every ``REMEMBER_S``: theirs change slowly), for :meth:`_restart`."""
+        """With the session's states (corners), their and the newest keyframe's marginal
+        covariances after every update, for :meth:`_restart`."""
         session = self._session_values()
         if not session:
             return  # poses alone: no state spans segments, and no such failure was seen
         marginal = self.smoother.marginalCovariance
-        if session.keys() - self._marginals.keys() \
-                or self.key_t - self._marginals_t >= REMEMBER_S:
-            self._marginals.update({key: marginal(key) for key in session})
-            self._marginals_t = self.key_t
+        self._marginals = {key: marginal(key) for key in session}
         self._marginals[None] = marginal(self.key)
         self._solved = self.key
 
@@ -246,8 +237,8 @@ class GtsamFixedLag(LevelFilter):
         """A new smoother in place of one whose own bookkeeping failed (``BOOKKEEPING``) as
         it took the pending factors: they go into the new one, and the states they rest on
         that it does not have (the keyframe before them, the session's states) at their last
-        estimates, each with a prior of its marginal covariance as last remembered (what was
-        learned of them is kept; how they were correlated is not). Warns once per backend;
+        estimates, each with a prior of its marginal covariance after the last update (what
+        was learned of them is kept; how they were correlated is not). Warns once per backend;
         the headset times of the restarts are in :attr:`restarts`."""
         g, p = self.g, self.params
         self.restarts.append(newest)

@@ -45,7 +45,7 @@ def test_a_bookkeeping_failure_starts_a_new_smoother_and_the_session_goes_on(mon
     at its 301st update (45 s in). The backend warns, starts anew from its estimate and
     the session goes on. Against the run without the failure, flush by flush: the estimate
     at the restart within 0.5 mm (measured: 0.09 mm) and every later one within 1 mm (0.20);
-    the errors after 5 s within 1 % mean and worst (1.0009, 1.0000); the tilt and the
+    the errors after 5 s within 1 % mean and worst (1.0008, 1.0000); the tilt and the
     clock's correction where they are without it (within 1e-4 and 0.1 ms; 3e-6, 0.02 ms)."""
     user = _session(noise=True)
     plain = make_backend("gtsam_fixed_lag", CORNERS, None)
