@@ -79,16 +79,54 @@ class NoiseEstimate:
     scale_yaw: float = 1.0  #: yaw drift's sigma relative to the assumed model's
 
 
+class _FloatRows:
+    """Rows of ``width`` floats, appended one at a time and dropped from the front, held in
+    one array: a fit reads them (:meth:`array`) without converting a list of a window's
+    thousands of rows each time, which took nearly as long as the fit itself. Indexed and
+    cut like the list it stands in for."""
+
+    def __init__(self, width: int):
+        self._a = np.empty((1024, width))
+        self._lo = self._hi = 0
+
+    def append(self, row: tuple[float, ...]) -> None:
+        if self._hi == len(self._a):  # full: move the rows to the front, or grow
+            n = self._hi - self._lo
+            a = self._a if 2 * n <= len(self._a) else np.empty((2 * len(self._a),
+                                                                 self._a.shape[1]))
+            a[:n] = self._a[self._lo:self._hi]
+            self._a, self._lo, self._hi = a, 0, n
+        self._a[self._hi] = row
+        self._hi += 1
+
+    def __len__(self) -> int:
+        return self._hi - self._lo
+
+    def __getitem__(self, i: int) -> FloatArray:
+        return self._a[self._lo + i if i >= 0 else self._hi + i]
+
+    def __delitem__(self, index: slice) -> None:  # ``del rows[:cut]`` only
+        self._lo += index.stop
+
+    def clear(self) -> None:
+        self._lo = self._hi = 0
+
+    def array(self) -> FloatArray:
+        """The rows (N, width), a view."""
+        return self._a[self._lo:self._hi]
+
+
 class _WindowedFit:
     """Rows that start with their time, kept over the last ``window_s``: a fit is due
     ``min_span_s`` after the first row, then every ``every_s``."""
 
-    def __init__(self, window_s: float, every_s: float, min_span_s: float):
+    def __init__(self, window_s: float, every_s: float, min_span_s: float,
+                 rows: list[tuple] | _FloatRows | None = None):
         self.window_s = window_s
         self.every_s = every_s
         self.min_span_s = min_span_s
         self.fits = 0
-        self._rows: list[tuple] = []
+        self._rows = rows if rows is not None else []
         self._next: float | None = None
 
     def restart(self) -> None:
@@ -119,7 +157,7 @@ class NoiseEstimator(_WindowedFit):
 
     def __init__(self, prior: NoiseEstimate, window_s: float = 120.0, every_s: float = 5.0,
                  min_span_s: float = 20.0):
-        super().__init__(window_s, every_s, min_span_s)
+        super().__init__(window_s, every_s, min_span_s, _FloatRows(7))
         self.prior = prior
         self.current = prior
         self._walked = 0.0
@@ -135,7 +173,7 @@ class NoiseEstimator(_WindowedFit):
             return None
         if t - self._rows[0][0] < 0.5 * self.min_span_s or len(self._rows) < 50:
             return None
-        self.current = fit_noise(np.array(self._rows), self.prior)
+        self.current = fit_noise(self._rows.array(), self.prior)
         self.fits += 1
         return self.current
 

@@ -112,6 +112,36 @@ def test_estimator_fits_on_schedule_and_forgets_at_restart():
     assert est.current.scale_pos == pytest.approx(4.0, rel=0.35)
 
 
+def test_each_fit_sees_exactly_the_windows_rows(monkeypatch):
+    """The window is kept in one array (moved to its front, and grown, as it fills): each
+    fit gets the rows, bit for bit, that a list of them cut to the window would hold, through
+    a restart and a stretch at ten times the rate (the array grows)."""
+    seen = []
+    monkeypatch.setattr("coloc_fg.backends.adaptive.fit_noise",
+                        lambda rows, prior: seen.append(rows.copy()) or prior)
+    est = NoiseEstimator(PRIOR, window_s=12.0, every_s=3.0, min_span_s=6.0)
+    rng = np.random.default_rng(3)
+    stamps = np.r_[np.arange(0, 30, 0.01), np.arange(30, 40, 0.001), np.arange(40, 60, 0.01)]
+    kept, walked, want = [], 0.0, []
+    for i, t in enumerate(stamps):
+        if i == 14000:  # at 44 s
+            est.restart()
+            kept = []
+        xyz, yaw, step, cam = rng.normal(size=3), rng.normal(), rng.uniform(), rng.normal(size=3)
+        walked += step
+        if kept:  # unwrapped, as the estimator keeps it
+            yaw_kept = kept[-1][4] + math.remainder(yaw - kept[-1][4], math.tau)
+        else:
+            yaw_kept = yaw
+        kept.append((t, walked, xyz[0], xyz[1], yaw_kept, cam[0], cam[1]))
+        if est.add(t, xyz, yaw, step, cam) is not None:
+            kept = [r for r in kept if r[0] >= t - 12.0]
+            want.append(np.array(kept))
+    assert len(seen) == len(want) > 10 and max(len(w) for w in want) > 4096
+    for got, rows in zip(seen, want, strict=True):
+        assert got.shape == rows.shape and np.array_equal(got, rows)
+
+
 def test_a_measurements_yaw_error_turns_it_about_its_eye():
     """The measurement covariance's coupling is the derivative of the measured alignment's
     translation by the measured yaw."""
