@@ -66,14 +66,14 @@ class MarkerRenderer:
         cam = self.camera
         light = self.lighting
         gain = rng.uniform(*light.gain_range)
-        image = np.full((cam.height, cam.width), light.background * gain, np.float32)
+        background = np.float32(light.background * gain)
         pts = geo.transform_points(camera_T_world, self._world_outer)  # (M, 4, 3)
         front = np.all(pts[..., 2] > 0.05, axis=1)
         # the marker faces the camera: its normal points toward the camera centre
         normals = camera_T_world[:3, :3] @ self.layout.world_T_marker[:, :3, 2].T
         centres = pts.mean(axis=1)
         facing = np.einsum("ij,ji->i", centres, normals) < 0
-        rois = []
+        drawn = []  # each marker seen: its corners [px], blur and box (y0, y1, x0, x1)
         for m in np.flatnonzero(front & facing):
             px = cam.project(pts[m])
             x0, y0 = np.floor(px.min(axis=0)).astype(int) - 2
@@ -82,8 +82,14 @@ class MarkerRenderer:
             pad = int(np.ceil(np.abs(blur).max())) + 1
             x0, y0 = max(x0 - pad, 0), max(y0 - pad, 0)
             x1, y1 = min(x1 + pad, cam.width), min(y1 + pad, cam.height)
-            if x1 - x0 < 4 or y1 - y0 < 4:
-                continue
+            if x1 - x0 >= 4 and y1 - y0 >= 4:
+                drawn.append((m, px, blur, (y0, y1, x0, x1)))
+        # only the boxes are drawn on: the frame is the background's grey elsewhere, made
+        # to bytes once (filling and converting the whole frame took a fifth of its time)
+        image = np.empty((cam.height, cam.width), np.float32)
+        for *_, (y0, y1, x0, x1) in drawn:
+            image[y0:y1, x0:x1] = background
+        for m, px, blur, (y0, y1, x0, x1) in drawn:
             side = float(np.linalg.norm(px[1] - px[0]) + np.linalg.norm(px[3] - px[0])) / 2
             level = next((k for k, cp in enumerate(_LEVELS) if cp * (self.cells + 2) >= side),
                          len(_LEVELS) - 1)
@@ -98,11 +104,13 @@ class MarkerRenderer:
             if np.hypot(*blur) > 0.5:
                 roi[:] = cv2.filter2D(roi, -1, _line_kernel(blur),
                                       borderType=cv2.BORDER_REPLICATE)
-            rois.append((y0, y1, x0, x1))
-        for y0, y1, x0, x1 in rois:  # noise where it matters: on and around the markers
+        for *_, (y0, y1, x0, x1) in drawn:  # noise where it matters: on and around them
             roi = image[y0:y1, x0:x1]
             roi += rng.normal(0.0, light.pixel_noise, roi.shape).astype(np.float32)
-        return np.clip(image, 0, 255).astype(np.uint8)
+        frame = np.full(image.shape, np.clip(background, 0, 255).astype(np.uint8))
+        for *_, (y0, y1, x0, x1) in drawn:
+            frame[y0:y1, x0:x1] = np.clip(image[y0:y1, x0:x1], 0, 255).astype(np.uint8)
+        return frame
 
 
 def _line_kernel(motion: FloatArray) -> np.ndarray:

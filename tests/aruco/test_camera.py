@@ -67,3 +67,26 @@ def test_projection_with_distortion_round_trips_through_opencvs_undistortion():
     assert np.abs(px - Camera.pinhole(640, 480, 500.0).project(pts)).max() > 0.1  # distorted
     rays = cv2.undistortPoints(px.reshape(-1, 1, 2), cam.camera_matrix, cam.distortion)
     np.testing.assert_allclose(rays.reshape(-1, 2), pts[:, :2] / pts[:, 2:], atol=1e-6)
+
+
+@pytest.mark.parametrize("camera", [
+    Camera.pinhole(),
+    Camera.pinhole(640, 480, 400.0, (0.0, 0.0, 0.0, 0.0, 0.0)),
+    Camera(np.array([[612.3, 0.0, 301.7], [0.0, 611.9, 244.1], [0.0, 0.0, 1.0]]), np.zeros(0)),
+    Camera.pinhole(640, 480, 500.0, (0.1, -0.2, 0.001, 0.0)),  # OpenCV's own
+    Camera(np.array([[600.0, 2.0, 320.0], [0.0, 600.0, 240.0], [0.0, 0.0, 1.0]]), np.zeros(4)),
+], ids=["pinhole", "zero-distortion", "no-distortion", "distorted", "skewed"])
+def test_the_projection_is_opencvs_bit_for_bit(camera):
+    """Without distortion or skew the projection is done in numpy: the pixels are exactly
+    those of ``cv2.projectPoints``, near and far, on the optical axis's plane (z = 0, which
+    OpenCV projects as at z = 1) and behind the camera, in any stack shape."""
+    import cv2
+
+    rng = np.random.default_rng(4)
+    pts = rng.normal(size=(3, 20000, 3)) * rng.choice([0.01, 1.0, 100.0], size=(3, 20000, 1))
+    pts[0, :10, 2] = 0.0
+    want, _ = cv2.projectPoints(pts.reshape(-1, 3), np.zeros(3), np.zeros(3),
+                                camera.camera_matrix, camera.distortion)
+    got = camera.project(pts)
+    assert got.shape == (3, 20000, 2)
+    assert np.array_equal(got.reshape(-1, 2), want.reshape(-1, 2))
