@@ -9,11 +9,14 @@ best of three timings on the run's first 600 images); and what each strategy add
 on markers (the run with that strategy alone, the same simulation).
 
     python benchmarks/aruco.py [--json] [--scenario patrol] [--seconds 60] [--config FILE]
+                               [--repeat 3]
 
 ``--config configs/aruco_room_cameras.yaml`` measures the outside-in setup: a frame is then
 one image of each room camera. One thread (OpenCV's too) measures frames per core. The run
 ratio uses one scenario of the config, seed 0, no calibration comparison or figures, on one
-process, so the two runs differ by the reference only. The detection stage is timed on the
+process, so the two runs differ by the reference only; the two are timed ``--repeat`` times
+alternately and the best of each kept (the first of them also pays for what a process does
+once, and the machine's noise only adds). The detection stage is timed on the
 headset camera's images of the rendered run (``configs/aruco.yaml``'s setup; with room
 cameras it is not measured apart). Timings on these shared machines are
 noisy: compare figures from one run.
@@ -92,6 +95,8 @@ def main() -> None:
     parser.add_argument("--scenario", default="patrol")
     parser.add_argument("--seconds", type=float, default=60.0, help="simulated seconds")
     parser.add_argument("--config", type=Path, default=CONFIG, help="an ArUco config")
+    parser.add_argument("--repeat", type=int, default=3,
+                        help="timings of each run for the ratio (the best kept)")
     args = parser.parse_args()
     cv2.setNumThreads(1)
     base = ["seeds=[0]", "figures=false", "calibration.compare=[]", "sharing.compare=[]",
@@ -126,10 +131,11 @@ def main() -> None:
     else:
         detection = {}
     cv2.setNumThreads(-1)
-    runs = {}
-    for reference in ("mocap", "aruco"):
-        cfg = load_config(args.config, [*base, f"reference={reference}"])
-        runs[reference] = _time(lambda cfg=cfg: run_experiment(cfg))
+    runs = {"mocap": np.inf, "aruco": np.inf}
+    for _ in range(args.repeat):  # the two alternately, the best of each kept
+        for reference in runs:
+            cfg = load_config(args.config, [*base, f"reference={reference}"])
+            runs[reference] = min(runs[reference], _time(lambda cfg=cfg: run_experiment(cfg)))
     aruco_cfg = load_config(args.config, [*base, "reference=aruco"])
     alone = {s.column: _time(lambda s=s: run_experiment(dataclasses.replace(
         aruco_cfg, strategies=[s]))) for s in aruco_cfg.strategies}
