@@ -58,8 +58,8 @@ class Camera:
     def project(self, camera_points: FloatArray) -> FloatArray:
         """Pixels (..., 2) of points (..., 3) in the camera frame (in front of it), as
         ``cv2.projectPoints`` gives them. Without distortion or skew, its steps in numpy:
-        bit for bit the same, and some 30 times faster (OpenCV works out the Jacobians too;
-        a fifth of the fast mode's detector went there)."""
+        bit for bit the same, without the Jacobians OpenCV works out too (the fast mode's
+        detector projects a run's markers through here)."""
         pts = np.asarray(camera_points, float)
         k = self.camera_matrix
         if not np.any(self.distortion) and k[0, 1] == 0:

@@ -85,7 +85,7 @@ class MarkerRenderer:
             if x1 - x0 >= 4 and y1 - y0 >= 4:
                 drawn.append((m, px, blur, (y0, y1, x0, x1)))
         # only the boxes are drawn on: the frame is the background's grey elsewhere, made
-        # to bytes once (filling and converting the whole frame took a fifth of its time)
+        # to bytes once (not pixel by pixel over the whole frame, most of it never drawn on)
         image = np.empty((cam.height, cam.width), np.float32)
         for *_, (y0, y1, x0, x1) in drawn:
             image[y0:y1, x0:x1] = background

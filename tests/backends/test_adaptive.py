@@ -124,7 +124,7 @@ def test_each_fit_sees_exactly_the_windows_rows(monkeypatch):
     stamps = np.r_[np.arange(0, 30, 0.01), np.arange(30, 40, 0.001), np.arange(40, 60, 0.01)]
     kept, walked, want = [], 0.0, []
     for i, t in enumerate(stamps):
-        if i == 14000:  # at 44 s
+        if i == 14000:  # at 50 s
             est.restart()
             kept = []
         xyz, yaw, step, cam = rng.normal(size=3), rng.normal(), rng.uniform(), rng.normal(size=3)

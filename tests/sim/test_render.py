@@ -47,7 +47,7 @@ def test_opencvs_corners_sit_inside_the_rendered_square(width, height, focal_px,
 
 
 def test_away_from_the_markers_the_frame_is_the_background_grey():
-    """Only the markers' boxes are drawn on: every pixel more than a few pixels from each
+    """Only the markers' boxes are drawn on: every pixel more than a few pixels from any
     marker's print (its paper edge, one cell beyond the border) is exactly the background's
     grey under the frame's gain (its first draw), and the boxes show ink, paper and noise."""
     layout = room_layout()
