@@ -116,9 +116,9 @@ class GtsamFixedLag(LevelFilter):
         self.dt_key = gtsam.symbol("d", 0)
         #: headset times [s] at which gtsam's smoother failed and a new one took over
         self.restarts: list[float] = []
-        #: the marginal covariances for a restart, by key (None: the newest keyframe's), and
-        #: that keyframe's key (:meth:`_remember`)
-        self._marginals: dict[int | None, np.ndarray] = {}
+        #: the marginal covariances for a restart, by key: the session's states' and the
+        #: newest keyframe's, whose key is ``_solved`` (:meth:`_remember`)
+        self._marginals: dict[int, np.ndarray] = {}
         self._solved: int | None = None
 
     def _measurement_noise(self, m: Measurement):
@@ -176,11 +176,8 @@ class GtsamFixedLag(LevelFilter):
         # the session's states stay in the window: stamped with every update, so that no
         # gap in the measurements (longer than the lag) marginalises them
         newest = max(self.pending_stamps.values(), default=self.key_t)
-        for key, state in ((self.tilt_key, self.tilt), (self.dt_key, self.dt)):
-            if state is not None:
-                self.pending_stamps[key] = newest
-        for c in self.camera_corrections:
-            self.pending_stamps[self._camera_key(c)] = newest
+        for key in self._session_keys():
+            self.pending_stamps[key] = newest
         try:
             self.smoother.update(self.pending, self.pending_values, self.pending_stamps)
         except (RuntimeError, ValueError) as exc:  # gtsam: an ill-posed system, or its
@@ -204,6 +201,12 @@ class GtsamFixedLag(LevelFilter):
                 self._camera_key(c)).matrix()
         self._remember()
 
+    def _session_keys(self) -> list[int]:
+        """The keys of the session's states: the tilt, the clock's correction, the cameras'."""
+        keys = [key for key, state in ((self.tilt_key, self.tilt), (self.dt_key, self.dt))
+                if state is not None]
+        return keys + [self._camera_key(c) for c in self.camera_corrections]
+
     def _session_values(self) -> dict:
         """The session's states by key, at their estimates, as gtsam values."""
         g = self.g
@@ -219,19 +222,17 @@ class GtsamFixedLag(LevelFilter):
     def _remember(self) -> None:
         """With the session's states (corners), their and the newest keyframe's marginal
         covariances after every update, for :meth:`_restart`."""
-        session = self._session_values()
+        session = self._session_keys()
         if not session:
             return  # poses alone: no state spans segments, and no such failure was seen
         marginal = self.smoother.marginalCovariance
-        self._marginals = {key: marginal(key) for key in session}
-        self._marginals[None] = marginal(self.key)
+        self._marginals = {key: marginal(key) for key in (*session, self.key)}
         self._solved = self.key
 
     def _can_restart(self) -> bool:
         """Does :meth:`_restart` have every state the pending factors rest on?"""
         keys = self.pending.keys()  # held: iterating gtsam's temporary KeySet crashes
-        return all(self.pending_values.exists(k) or k in self._marginals
-                   or (k == self._solved and None in self._marginals) for k in list(keys))
+        return all(self.pending_values.exists(k) or k in self._marginals for k in list(keys))
 
     def _restart(self, newest: float, why: str) -> None:
         """A new smoother in place of one whose own bookkeeping failed (``BOOKKEEPING``) as
@@ -251,10 +252,8 @@ class GtsamFixedLag(LevelFilter):
         for key in list(keys):
             if self.pending_values.exists(key):
                 continue
-            if key == self._solved:
-                value, cov = self._pose3(*self.current), self._marginals[None]
-            else:
-                value, cov = session[key], self._marginals[key]
+            value = self._pose3(*self.current) if key == self._solved else session[key]
+            cov = self._marginals[key]
             self.pending_values.insert(key, value)
             prior = g.PriorFactorPose3 if isinstance(value, g.Pose3) else g.PriorFactorVector
             self.pending.add(prior(key, value, g.noiseModel.Gaussian.Covariance(cov)))

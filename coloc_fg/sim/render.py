@@ -107,7 +107,7 @@ class MarkerRenderer:
         for *_, (y0, y1, x0, x1) in drawn:  # noise where it matters: on and around them
             roi = image[y0:y1, x0:x1]
             roi += rng.normal(0.0, light.pixel_noise, roi.shape).astype(np.float32)
-        frame = np.full(image.shape, np.clip(background, 0, 255).astype(np.uint8))
+        frame = np.full(image.shape, np.clip(background, 0, 255).astype(np.uint8), np.uint8)
         for *_, (y0, y1, x0, x1) in drawn:
             frame[y0:y1, x0:x1] = np.clip(image[y0:y1, x0:x1], 0, 255).astype(np.uint8)
         return frame
