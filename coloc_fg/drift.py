@@ -81,6 +81,20 @@ class DriftModel:
         the alignment's own (track) frame; roll and pitch held by ``level_sigma_rad``."""
         return about_the_eye_tangent(self.variances(dt, ds), cam_xyz, level_sigma_rad)
 
+    def covariances_tangent(self, dt: FloatArray, ds: FloatArray, cam_xyz: FloatArray,
+                            level_sigma_rad: float) -> FloatArray:
+        """:meth:`covariance_tangent` of many (K, 6, 6) at once: ``dt``, ``ds`` (K,),
+        ``cam_xyz`` (K, 3); each entry bit for bit what that call gives."""
+        var = self.variances(np.asarray(dt, float), np.asarray(ds, float))  # (4, K)
+        cam = np.asarray(cam_xyz, float)
+        rows = _lever_rows(var, (cam[:, 1], -cam[:, 0], 0.0))  # DriftModel.lever's, per row
+        q = np.zeros((len(cam), 6, 6))
+        q[:, 0, 0] = q[:, 1, 1] = level_sigma_rad**2
+        for a, i in enumerate(_YAW_FIRST):
+            for b, k in enumerate(_YAW_FIRST):
+                q[:, 2 + a, 2 + b] = rows[i][k]
+        return q + _FLOOR
+
 
 def about_the_eye(var: FloatArray, yaw: float, cam_xyz: FloatArray) -> FloatArray:
     """Covariance (4, 4) of (x, y, z, yaw) of a level ``world_T_track`` (translation in the
@@ -98,7 +112,8 @@ def about_the_eye(var: FloatArray, yaw: float, cam_xyz: FloatArray) -> FloatArra
 def _lever_rows(var, j) -> list[list[float]]:
     """The rows (4 of 4) of ``diag(var[:3]) + var[3] j j'`` bordered by ``var[3] j`` and
     ``var[3]``, each entry with the products and sums numpy's ``diag``, ``outer`` and ``+``
-    would give it (without their cost: the backends call this per measurement)."""
+    would give it (without their cost: the backends call this per measurement). ``var`` and
+    ``j`` may hold arrays of many (each entry then one array)."""
     v = var[3]
     rows = [[(var[i] if i == k else 0.0) + v * (j[i] * j[k]) for k in range(3)] + [v * j[i]]
             for i in range(3)]

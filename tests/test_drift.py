@@ -39,3 +39,18 @@ def test_world_and_track_covariances_agree_at_zero_yaw():
     q6 = d.covariance_tangent(0.1, 0.05, eye, 0.0)
     order = [3, 4, 5, 2]  # tx, ty, tz, rz of the tangent
     np.testing.assert_allclose(q4, q6[np.ix_(order, order)], atol=1e-13)
+
+
+def test_many_tangent_covariances_at_once_are_each_ones_bit_for_bit():
+    """``covariances_tangent`` (the calibration graphs' chains, all keyframes at once) gives
+    exactly what ``covariance_tangent`` gives for each (the backends', one at a time)."""
+    rng = np.random.default_rng(3)
+    d = DriftModel(0.002, 0.003, 0.02, 0.04, 0.5)
+    dt, ds = rng.uniform(0.0, 2.0, 50), rng.uniform(0.0, 1.5, 50)
+    dt[0] = ds[0] = 0.0
+    eye = rng.normal(0.0, 3.0, (50, 3))
+    many = d.covariances_tangent(dt, ds, eye, 0.01)
+    assert many.shape == (50, 6, 6)
+    for k in range(50):
+        one = d.covariance_tangent(float(dt[k]), float(ds[k]), eye[k], 0.01)
+        assert np.array_equal(many[k], one), k

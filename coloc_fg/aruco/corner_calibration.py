@@ -45,7 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import geometry as geo
-from ..calibration.graph_model import BatchParams
+from ..calibration.graph_model import BatchParams, add_chain
 from ..calibration.keyframes import Keyframes, keyframes
 from ..calibration.noise import params_from_summary
 from ..calibration.pairing import paired
@@ -153,19 +153,9 @@ def _chain(u: int, user: _User):
 
     graph, values = gtsam.NonlinearFactorGraph(), gtsam.Values()
     p, kf = user.params, user.kf
-    lvl = np.radians(p.level_sigma_deg)
-    level = gtsam.noiseModel.Diagonal.Sigmas(np.array([lvl, lvl, 10.0, 10.0, 10.0, 10.0]))
-    tilt = np.radians(p.tilt_step_deg)
-    for i, k in enumerate(kf.used):
+    for i in range(len(kf.used)):
         values.insert(_key("a", u, i), gtsam.Pose3(kf.means[i]))
-        if i == 0 or kf.jumps[i]:
-            graph.add(gtsam.PriorFactorPose3(_key("a", u, i), gtsam.Pose3(kf.means[i]), level))
-            continue
-        cov = p.drift.covariance_tangent((k - kf.used[i - 1]) * p.keyframe_s,
-                                         float(kf.walked[i] - kf.walked[i - 1]), kf.cams[i],
-                                         tilt)
-        graph.add(gtsam.BetweenFactorPose3(_key("a", u, i - 1), _key("a", u, i), gtsam.Pose3(),
-                                           gtsam.noiseModel.Gaussian.Covariance(cov)))
+    add_chain(graph, kf, p, p.drift, lambda i: _key("a", u, i))
     white = np.r_[np.full(3, np.radians(p.headset_rot_deg) ** 2), np.full(3, p.headset_pos_m ** 2)]
     for i in range(len(kf.used)):
         noise = gtsam.noiseModel.Diagonal.Variances(white + np.r_[np.zeros(3), kf.within[i]])

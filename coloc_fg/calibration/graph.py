@@ -96,12 +96,12 @@ def _results(users: list[User], clocks: list[ClockModel], covs: list[np.ndarray]
              best: Solution) -> list[BatchResult]:
     import gtsam
 
-    marginals = gtsam.Marginals(best.graph.linearize(best.values), best.values)
+    marginals = gtsam.Marginals(best.point.linearize(), best.values)
     results = []
     for u, (used, (st, aa, bb), breaks) in enumerate(best.users):
-        kx, ka = keys(u)
+        kx = keys(u)[0]
         x = best.values.atPose3(kx).matrix()
-        zs = np.array([best.values.atPose3(ka(i)).matrix() for i in range(len(used))])
+        zs = best.graph.samples[u].keyframe_poses(best.values)
         keyframe_s = users[u].params.keyframe_s
         kidx = keyframe_index(st, keyframe_s)
         remap = {k: i for i, k in enumerate(used)}

@@ -13,9 +13,9 @@ from ..drift import DriftModel
 from ..factors import RobustLoss
 from ..trajectory import Trajectory
 from .hand_eye import calibrate_pairs
-from .keyframes import keyframes
+from .keyframes import Keyframes, keyframes
 from .pairing import pair_poses
-from .sample_factors import CalibrationGraph, SampleFactors
+from .sample_factors import CalibrationGraph, GraphPoint, SampleFactors
 
 
 @dataclass(frozen=True)
@@ -123,40 +123,56 @@ def _build(a, b, stamps, params: BatchParams, drift: DriftModel, x0,
     if fixed:
         graph.add(gtsam.PriorFactorPose3(kx, gtsam.Pose3(x0),
                                          gtsam.noiseModel.Isotropic.Sigma(6, 1e-7)))
-    sample_cov = _sample_covariance(params, x0)
     kf = keyframes(a, b, stamps, params, drift, x0)
-    sqrt_info = np.array([gtsam.noiseModel.Gaussian.Covariance(
-        sample_cov + np.diag(np.r_[np.zeros(3), within])).R() for within in kf.within])
+    # each keyframe's sample covariance: the samples' own and the drift within the keyframe
+    within = np.zeros((len(kf.used), 6, 6))
+    within[:, [3, 4, 5], [3, 4, 5]] = kf.within
+    sqrt_info = np.array([gtsam.noiseModel.Gaussian.Covariance(cov).R()
+                          for cov in _sample_covariance(params, x0) + within])
     samples = SampleFactors(kx, np.array([ka(i) for i in range(len(kf.used))], dtype=np.int64),
                             kf.bounds, np.asarray(a), np.asarray(b), sqrt_info, params.robust)
     init = init or {}
-    lvl = np.radians(params.level_sigma_deg)
-    level_prior = gtsam.noiseModel.Diagonal.Sigmas(np.array([lvl, lvl, 10.0, 10.0, 10.0, 10.0]))
-    tilt = np.radians(params.tilt_step_deg)
     for i, k in enumerate(kf.used):
         values.insert(ka(i), gtsam.Pose3(init.get(int(k), kf.means[i])))
-        if i == 0 or kf.jumps[i]:
-            graph.add(gtsam.PriorFactorPose3(ka(i), gtsam.Pose3(kf.means[i]), level_prior))
-            continue
-        dt = (k - kf.used[i - 1]) * params.keyframe_s
-        ds = float(kf.walked[i] - kf.walked[i - 1])
-        cov = drift.covariance_tangent(dt, ds, kf.cams[i], tilt)
-        graph.add(gtsam.BetweenFactorPose3(ka(i - 1), ka(i), gtsam.Pose3(),
-                                           gtsam.noiseModel.Gaussian.Covariance(cov)))
+    add_chain(graph, kf, params, drift, ka)
     return CalibrationGraph(graph, [samples]), values, kf.used, int(kf.jumps.sum())
 
 
-def _solve(graph, values, max_iterations: int, tolerance: float):
-    prev = graph.error(values)
+def add_chain(graph, kf: Keyframes, params: BatchParams, drift: DriftModel, key) -> None:
+    """The keyframes' alignments as a chain in ``graph`` (gtsam ``NonlinearFactorGraph``), in
+    keyframe order: a level prior (roll and pitch within ``level_sigma_deg``) at the mean of
+    a segment's first keyframe (the first, and after a jump), elsewhere a between factor of
+    the drift from the keyframe before (``drift``, and ``tilt_step_deg`` of roll and pitch).
+    ``key(i)``: keyframe ``i``'s gtsam key."""
+    import gtsam
+
+    lvl = np.radians(params.level_sigma_deg)
+    level_prior = gtsam.noiseModel.Diagonal.Sigmas(np.array([lvl, lvl, 10.0, 10.0, 10.0, 10.0]))
+    # the drift from keyframe i - 1 to i in row i (row 0's is not used)
+    covs = drift.covariances_tangent(np.diff(kf.used, prepend=kf.used[0]) * params.keyframe_s,
+                                     np.diff(kf.walked, prepend=kf.walked[0]), kf.cams,
+                                     np.radians(params.tilt_step_deg))
+    for i in range(len(kf.used)):
+        if i == 0 or kf.jumps[i]:
+            graph.add(gtsam.PriorFactorPose3(key(i), gtsam.Pose3(kf.means[i]), level_prior))
+        else:
+            graph.add(gtsam.BetweenFactorPose3(key(i - 1), key(i), gtsam.Pose3(),
+                                               gtsam.noiseModel.Gaussian.Covariance(covs[i])))
+
+
+def _solve(graph: CalibrationGraph, values, max_iterations: int, tolerance: float
+           ) -> tuple[GraphPoint, float]:
+    """Gauss-Newton from ``values``: the graph at the estimate it ends on, and its error."""
+    point = graph.at(values)
+    prev = point.error()
     err = prev
     for _ in range(max_iterations):
-        delta = graph.linearize(values).optimize()
-        values = values.retract(delta)
-        err = graph.error(values)
+        point = graph.at(point.values.retract(point.linearize().optimize()))
+        err = point.error()
         if abs(prev - err) <= tolerance * max(prev, 1.0):
             break
         prev = err
-    return values, err
+    return point, err
 
 
 @dataclass
@@ -175,9 +191,17 @@ class User:
 @dataclass
 class Solution:
     per_user_error: list[float]  #: each user's share of the graph's error, per sample
-    graph: CalibrationGraph
-    values: object
+    point: GraphPoint  #: the graph at its solution
     users: list[tuple]  #: per user: (keyframe indices used, (stamps, a, b), breaks)
+
+    @property
+    def graph(self) -> CalibrationGraph:
+        return self.point.graph
+
+    @property
+    def values(self):
+        """The solution (gtsam ``Values``)."""
+        return self.point.values
 
 
 def prepare_users(recordings: list[tuple[Trajectory, Trajectory]], offsets: list[ClockModel],
@@ -218,14 +242,12 @@ def solve_users(users: list[User], offsets: list[ClockModel], params: BatchParam
                                     jump_deg=p.jump_deg * p.first_pass_jump_scale)
         if keyframe_s is not None:
             p = dataclasses.replace(p, keyframe_s=max(p.keyframe_s, keyframe_s))
-        st, aa, bb = pair_poses(user.track_T_eye, user.world_T_body, d)
-        step = stride * user.stride
-        st, aa, bb = st[::step], aa[::step], bb[::step]
+        st, aa, bb = pair_poses(user.track_T_eye, user.world_T_body, d,
+                                step=stride * user.stride)
         init = None
         if start is not None:
-            _, ka = keys(u)
-            init = {int(k): start.values.atPose3(ka(i)).matrix()
-                    for i, k in enumerate(start.users[u][0])}
+            init = dict(zip((int(k) for k in start.users[u][0]),
+                            start.graph.samples[u].keyframe_poses(start.values), strict=True))
         g, v, used, breaks = _build(aa, bb, st, p, drift, user.x, init, user=u,
                                     fixed=user.fixed)
         values.insert(v)
@@ -233,8 +255,8 @@ def solve_users(users: list[User], offsets: list[ClockModel], params: BatchParam
         subgraphs.append(g)
         counts.append(len(aa))
     graph = subgraphs[0] if len(subgraphs) == 1 else CalibrationGraph.joined(subgraphs)
-    values, err = _solve(graph, values, iterations or params.max_iterations, params.tolerance)
+    point, err = _solve(graph, values, iterations or params.max_iterations, params.tolerance)
     # one user's share is the whole (no second pass over the factors)
     shares = [err / counts[0]] if len(users) == 1 else [
-        g.error(values) / n for g, n in zip(subgraphs, counts, strict=True)]
-    return Solution(shares, graph, values, parts)
+        g.error(point.values) / n for g, n in zip(subgraphs, counts, strict=True)]
+    return Solution(shares, point, parts)

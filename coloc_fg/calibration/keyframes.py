@@ -79,8 +79,7 @@ def keyframes(a, b, stamps, params: KeyframeParams, drift: DriftModel, x0) -> Ke
     # squared deviation of a random walk from its value at the window's middle is a quarter
     # of its variance over the window
     span = np.maximum(stamps[bounds[1:] - 1] - stamps[first], 1e-3)
-    within = np.array([drift.variances(dt, ds)[:3] / 4.0 for dt, ds in
-                       zip(span, path[bounds[1:] - 1] - path[first], strict=True)])
+    within = drift.variances(span, path[bounds[1:] - 1] - path[first])[:3].T / 4.0
     # a jump: where the eye would appear moves, between a keyframe's alignment and that of
     # the keyframe jump_window_s before it (short keyframes would see a tracking loss, where
     # the reported position freezes while the user walks on, only as centimetres a step).

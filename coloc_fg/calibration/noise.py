@@ -33,7 +33,7 @@ from ..drift import DriftModel
 from ..trajectory import Trajectory
 from .graph_model import BatchParams, prepare_users, solve_users
 from .pairing import pair_poses
-from .sample_factors import CalibrationGraph
+from .sample_factors import GraphPoint
 
 #: what each component scales: BatchParams fields, and "drift" (the drift model's sigmas)
 COMPONENTS: tuple[tuple[str, ...], ...] = (
@@ -109,12 +109,13 @@ def scaled_params(params: BatchParams, drift: DriftModel, scales: np.ndarray) ->
 ROBUST_SCALE = 100.0
 
 
-def _gaussian_terms(graph: CalibrationGraph, values) -> float:
+def _gaussian_terms(point: GraphPoint) -> float:
     """Sum over the graph's factors of ``r' S^-1 r + log det S`` with each factor's Gaussian
     covariance (the robust loss's model underneath: gtsam applies Huber to the whitened
     norm of the whole residual, so its error is linear for most 6-D samples and would bias
     the noise low), each square softened for outliers (:data:`ROBUST_SCALE`)."""
     total = 0.0
+    graph, values = point.graph, point.values
     others = graph.others
     for i in range(others.size()):
         factor = others.at(i)
@@ -124,8 +125,8 @@ def _gaussian_terms(graph: CalibrationGraph, values) -> float:
         white = model.whiten(factor.unwhitenedError(values))
         total += ROBUST_SCALE * float(np.log1p(float(white @ white) / ROBUST_SCALE))
         total -= 2.0 * float(np.sum(np.log(np.abs(np.diag(model.R())))))
-    for samples in graph.samples:
-        squares = samples.whitened_squares(values)
+    for i, samples in enumerate(graph.samples):
+        squares = point.whitened_squares(i)
         total += float(np.sum(ROBUST_SCALE * np.log1p(squares / ROBUST_SCALE)))
         total -= 2.0 * samples.log_det_sqrt_info()
     return total
@@ -163,9 +164,8 @@ def fit_noise(recordings: list[tuple[Trajectory, Trajectory]], clocks: list[Cloc
         sol = solve_users(users, clocks, params, d, stride=stride, iterations=4,
                           keyframe_s=keyframe_s, start=state.get("solution"))  # type: ignore
         state["solution"] = sol
-        graph, values = sol.graph, sol.values
-        info = graph.linearize(values).eliminateMultifrontal().logDeterminant()
-        return float(_gaussian_terms(graph, values) + 2.0 * info)
+        info = sol.point.linearize().eliminateMultifrontal().logDeterminant()
+        return float(_gaussian_terms(sol.point) + 2.0 * info)
 
     start = np.zeros(len(COMPONENTS))
     simplex = np.vstack([start, start + 0.7 * np.eye(len(COMPONENTS))])

@@ -16,15 +16,18 @@ FloatArray = geo.FloatArray
 
 def pair_poses(
     track_T_eye: Trajectory, world_T_body: Trajectory, clock: ClockModel | float = 0.0,
-    max_gap_s: float = 0.1,
+    max_gap_s: float = 0.1, step: int = 1,
 ) -> tuple[FloatArray, FloatArray, FloatArray]:
     """Pairs (A_i, B_i) at the reference samples' instants on the headset clock.
 
     The headset is interpolated at each capture stamp mapped onto its clock (``clock``: a
     :class:`~coloc_fg.clock.ClockModel`, or a constant offset [s]); reference samples
     outside the headset's span, or inside a gap of it longer than ``max_gap_s``, are dropped.
-    Returns (stamps on the headset clock, A (N, 4, 4), B (N, 4, 4)).
+    ``step``: every ``step``-th pair only, as slicing the pairs would give them, without
+    interpolating the others. Returns (stamps on the headset clock, A (N, 4, 4), B (N, 4, 4)).
     """
+    if not (isinstance(step, int | np.integer) and step >= 1):
+        raise ValueError(f"pair_poses: step must be an integer >= 1, got {step!r}")
     src = track_T_eye.deduplicated()
     t, inside = paired(src, world_T_body.stamps, clock, max_gap_s)
     if inside.sum() < 3:
@@ -33,8 +36,9 @@ def pair_poses(
             f"fall inside the headset recording {track_T_eye.name} (clock offset "
             f"{as_clock(clock).offset_s} s); pairing needs at least 3"
         )
-    b = src.interpolate(t[inside]).poses
-    return t[inside], world_T_body.poses[inside], b
+    keep = np.flatnonzero(inside)[::step]
+    b = src.interpolate(t[keep]).poses
+    return t[keep], world_T_body.poses[keep], b
 
 
 def paired(track_T_eye: Trajectory, reference_stamps: FloatArray,

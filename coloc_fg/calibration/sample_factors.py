@@ -12,7 +12,9 @@ They are evaluated on numpy stacks of every sample, and linearised into one gtsa
 one Python ``CustomFactor`` per sample, without a call into Python for every sample at every
 linearisation (the notes in shared/ measured those factors as the cost of such graphs).
 :class:`CalibrationGraph` puts them together with the graph's gtsam factors (the chain and
-the priors) behind the two calls a solver makes: ``error`` and ``linearize``.
+the priors) behind the two calls a solver makes: ``error`` and ``linearize``. A solver that
+asks both at each estimate takes :meth:`CalibrationGraph.at` (a :class:`GraphPoint`), where
+the two share the samples' errors, worked out once.
 """
 
 from __future__ import annotations
@@ -70,25 +72,48 @@ class SampleFactors:
     def _per_sample(self, per_keyframe: np.ndarray) -> np.ndarray:
         return np.repeat(per_keyframe, self.counts, axis=0)
 
+    def keyframe_poses(self, values) -> np.ndarray:
+        """The keyframes' poses ``A_k`` (K, 4, 4) at ``values`` (gtsam ``Values``), copied
+        out of gtsam in one call (``extractPose3``, row-major rotations), not one per
+        keyframe."""
+        import gtsam
+
+        poses = gtsam.utilities.allPose3s(values)
+        # gtsam's keys are unsigned, its poses in their order, as extractPose3's rows
+        keys = np.asarray(poses.keys()).astype(np.uint64)
+        want = np.asarray(self.keys_a).astype(np.uint64)
+        at = np.minimum(np.searchsorted(keys, want), len(keys) - 1)
+        if not np.array_equal(keys[at], want):
+            missing = want[keys[at] != want]
+            raise KeyError(f"the values hold no pose for {len(missing)} keyframe(s), the "
+                           f"first key {int(missing[0])}")
+        rows = gtsam.utilities.extractPose3(poses)[at]
+        out = np.zeros((len(at), 4, 4))
+        out[:, :3, :3] = rows[:, :9].reshape(-1, 3, 3)
+        out[:, :3, 3] = rows[:, 9:]
+        out[:, 3, 3] = 1.0
+        return out
+
     def errors(self, values) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Per sample at ``values`` (gtsam ``Values``): the error (N, 6), ``T`` (N, 4, 4)
         and its whitened error (N, 6)."""
-        a = np.array([values.atPose3(int(k)).matrix() for k in self.keys_a])
+        a = self.keyframe_poses(values)
         x = values.atPose3(self.key_x).matrix()
         t = geo.inverse(self._per_sample(a) @ self.track_T_eye) @ self.world_T_body @ x
         r = geo.log(t)
         white = np.einsum("nij,nj->ni", self._per_sample(self.sqrt_info), r)
         return r, t, white
 
-    def loss(self, values) -> float:
+    def loss(self, values, errors: tuple | None = None) -> float:
         """The samples' share of the graph's error (gtsam's: the robust loss of each whitened
-        norm)."""
-        _, _, white = self.errors(values)
+        norm); ``errors``: theirs at ``values`` (:meth:`errors`), if worked out already."""
+        _, _, white = self.errors(values) if errors is None else errors
         return float(np.sum(robust_loss(self.robust, np.linalg.norm(white, axis=1))))
 
-    def whitened_squares(self, values) -> np.ndarray:
-        """Each sample's squared whitened error under its Gaussian (no robust loss)."""
-        _, _, white = self.errors(values)
+    def whitened_squares(self, values, errors: tuple | None = None) -> np.ndarray:
+        """Each sample's squared whitened error under its Gaussian (no robust loss);
+        ``errors`` as for :meth:`loss`."""
+        _, _, white = self.errors(values) if errors is None else errors
         return np.einsum("ni,ni->n", white, white)
 
     def log_det_sqrt_info(self) -> float:
@@ -96,12 +121,13 @@ class SampleFactors:
         per = np.sum(np.log(np.abs(np.diagonal(self.sqrt_info, axis1=1, axis2=2))), axis=1)
         return float(np.sum(per * self.counts))
 
-    def linearize(self, values) -> list:
+    def linearize(self, values, errors: tuple | None = None) -> list:
         """One gtsam ``JacobianFactor`` per keyframe on ``(A_k, X)`` (unit noise: the rows are
-        whitened and weighed), what gtsam makes of a robust factor per sample."""
+        whitened and weighed), what gtsam makes of a robust factor per sample; ``errors`` as
+        for :meth:`loss`."""
         import gtsam
 
-        _, t, white = self.errors(values)
+        _, t, white = self.errors(values) if errors is None else errors
         scale = np.sqrt(robust_weights(self.robust, np.linalg.norm(white, axis=1)))
         sqrt_info = self._per_sample(self.sqrt_info) * scale[:, None, None]
         d_a = -sqrt_info @ adjoint(geo.inverse(self.track_T_eye @ t))
@@ -153,13 +179,43 @@ class CalibrationGraph:
             others.push_back(part.others)
         return cls(others, [s for part in parts for s in part.samples])
 
+    def at(self, values) -> GraphPoint:
+        """The graph at ``values``, whose error and linearisation share the samples' errors."""
+        return GraphPoint(self, values, tuple(s.errors(values) for s in self.samples))
+
     def error(self, values) -> float:
-        return float(self.others.error(values)) + sum(s.loss(values) for s in self.samples)
+        return self.at(values).error()
 
     def linearize(self, values):
         """The gtsam ``GaussianFactorGraph`` at ``values``."""
-        linear = self.others.linearize(values)
-        for s in self.samples:
-            for factor in s.linearize(values):
+        return self.at(values).linearize()
+
+
+@dataclass(frozen=True)
+class GraphPoint:
+    """A :class:`CalibrationGraph` at one estimate (gtsam ``Values``), each user's samples'
+    errors (:meth:`SampleFactors.errors`) worked out once for all that is asked of it there:
+    a Gauss-Newton solve asks the error at each estimate it reaches, then its linearisation."""
+
+    graph: CalibrationGraph
+    values: object
+    sample_errors: tuple  #: per :class:`SampleFactors` of the graph, its ``errors(values)``
+
+    def error(self) -> float:
+        """The graph's error, as a gtsam graph's ``error``."""
+        return float(self.graph.others.error(self.values)) + sum(
+            s.loss(self.values, e)
+            for s, e in zip(self.graph.samples, self.sample_errors, strict=True))
+
+    def linearize(self):
+        """The gtsam ``GaussianFactorGraph`` here."""
+        linear = self.graph.others.linearize(self.values)
+        for s, e in zip(self.graph.samples, self.sample_errors, strict=True):
+            for factor in s.linearize(self.values, e):
                 linear.push_back(factor)
         return linear
+
+    def whitened_squares(self, i: int) -> np.ndarray:
+        """The squared whitened errors of the graph's ``i``-th samples here
+        (:meth:`SampleFactors.whitened_squares`)."""
+        return self.graph.samples[i].whitened_squares(self.values, self.sample_errors[i])

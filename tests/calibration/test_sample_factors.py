@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from coloc_fg import geometry as geo
-from coloc_fg.calibration.graph_model import keys
+from coloc_fg.calibration.graph_model import _solve, keys
 from coloc_fg.calibration.sample_factors import CalibrationGraph, SampleFactors, adjoint
 from coloc_fg.factors import RobustLoss, robust_loss, robust_noise
 
@@ -79,3 +79,38 @@ def test_error_system_step_and_marginals_are_gtsams(loss):
     cov_theirs = gtsam.Marginals(theirs, values).marginalCovariance(kx)
     np.testing.assert_allclose(cov_mine, cov_theirs, rtol=1e-9, atol=0)
 
+
+
+def test_the_keyframes_poses_come_out_of_gtsam_as_they_went_in():
+    """``keyframe_poses`` copies every keyframe's pose out in one call, bit for bit what
+    ``atPose3`` gives one by one, among other users' poses and values of other types; a
+    keyframe the values lack is a KeyError that names it."""
+    mine, _, values, (kx, ka) = _problem(RobustLoss.HUBER)
+    samples = mine.samples[0]
+    values.insert(keys(1)[1](0), gtsam.Pose3())  # another user's keyframe
+    values.insert(gtsam.symbol("c", 0), 0.25)  # not a pose
+    want = np.array([values.atPose3(int(k)).matrix() for k in samples.keys_a])
+    assert np.array_equal(samples.keyframe_poses(values), want)
+    values.erase(ka(2))
+    with pytest.raises(KeyError, match=f"no pose for 1 keyframe.*{ka(2)}"):
+        samples.keyframe_poses(values)
+
+
+@pytest.mark.parametrize("loss", list(RobustLoss))
+def test_the_solve_ends_where_gauss_newton_on_the_graph_does(loss):
+    """``_solve`` (which works each estimate's sample errors out once, for its error and its
+    linearisation) ends on the estimate and error of Gauss-Newton steps taken with the
+    graph's own ``error`` and ``linearize``, bit for bit."""
+    mine, _, values, (kx, ka) = _problem(loss)
+    point, err = _solve(mine, values, 5, 1e-12)
+    v, prev = values, mine.error(values)
+    for _ in range(5):
+        v = v.retract(mine.linearize(v).optimize())
+        e = mine.error(v)
+        if abs(prev - e) <= 1e-12 * max(prev, 1.0):
+            break
+        prev = e
+    assert err == e and point.error() == e
+    for key in [kx] + [ka(i) for i in range(4)]:
+        assert np.array_equal(point.values.atPose3(key).matrix(), v.atPose3(key).matrix())
+    assert not np.array_equal(v.atPose3(kx).matrix(), values.atPose3(kx).matrix())
