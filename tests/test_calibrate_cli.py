@@ -14,7 +14,7 @@ from .conftest import data_file
 
 @pytest.fixture(scope="module")
 def calibrations(tmp_path_factory):
-    """``coloc-fg calibrate`` on the calib run and on traj1 (each about a minute), once."""
+    """``coloc-fg calibrate`` on the calib run and on traj1 (each some tens of seconds), once."""
     folder = tmp_path_factory.mktemp("calibrations")
     return {run: _calibrate(folder, run) for run in ("calib", "traj1")}
 
