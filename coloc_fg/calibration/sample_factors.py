@@ -82,9 +82,9 @@ class SampleFactors:
         # gtsam's keys are unsigned, its poses in their order, as extractPose3's rows
         keys = np.asarray(poses.keys()).astype(np.uint64)
         want = np.asarray(self.keys_a).astype(np.uint64)
-        at = np.minimum(np.searchsorted(keys, want), len(keys) - 1)
-        if not np.array_equal(keys[at], want):
-            missing = want[keys[at] != want]
+        at = np.minimum(np.searchsorted(keys, want), max(len(keys) - 1, 0))
+        if len(keys) == 0 or not np.array_equal(keys[at], want):
+            missing = want if len(keys) == 0 else want[keys[at] != want]
             raise KeyError(f"the values hold no pose for {len(missing)} keyframe(s), the "
                            f"first key {int(missing[0])}")
         rows = gtsam.utilities.extractPose3(poses)[at]

@@ -94,6 +94,8 @@ def test_the_keyframes_poses_come_out_of_gtsam_as_they_went_in():
     values.erase(ka(2))
     with pytest.raises(KeyError, match=f"no pose for 1 keyframe.*{ka(2)}"):
         samples.keyframe_poses(values)
+    with pytest.raises(KeyError, match=f"no pose for 4 keyframe.*{ka(0)}"):
+        samples.keyframe_poses(gtsam.Values())
 
 
 @pytest.mark.parametrize("loss", list(RobustLoss))
