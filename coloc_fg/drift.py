@@ -109,7 +109,7 @@ def about_the_eye(var: FloatArray, yaw: float, cam_xyz: FloatArray) -> FloatArra
                     dtype=float)
 
 
-def _lever_rows(var, j) -> list[list[float]]:
+def _lever_rows(var, j) -> list[list]:
     """The rows (4 of 4) of ``diag(var[:3]) + var[3] j j'`` bordered by ``var[3] j`` and
     ``var[3]``, each entry with the products and sums numpy's ``diag``, ``outer`` and ``+``
     would give it (without their cost: the backends call this per measurement). ``var`` and

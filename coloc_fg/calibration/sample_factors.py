@@ -191,7 +191,7 @@ class CalibrationGraph:
         return self.at(values).linearize()
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, eq=False)
 class GraphPoint:
     """A :class:`CalibrationGraph` at one estimate (gtsam ``Values``), each user's samples'
     errors (:meth:`SampleFactors.errors`) worked out once for all that is asked of it there:

@@ -80,7 +80,6 @@ def test_error_system_step_and_marginals_are_gtsams(loss):
     np.testing.assert_allclose(cov_mine, cov_theirs, rtol=1e-9, atol=0)
 
 
-
 def test_the_keyframes_poses_come_out_of_gtsam_as_they_went_in():
     """``keyframe_poses`` copies every keyframe's pose out in one call, bit for bit what
     ``atPose3`` gives one by one, among other users' poses and values of other types; a
