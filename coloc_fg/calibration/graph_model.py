@@ -256,7 +256,9 @@ def solve_users(users: list[User], offsets: list[ClockModel], params: BatchParam
         counts.append(len(aa))
     graph = subgraphs[0] if len(subgraphs) == 1 else CalibrationGraph.joined(subgraphs)
     point, err = _solve(graph, values, iterations or params.max_iterations, params.tolerance)
-    # one user's share is the whole (no second pass over the factors)
+    # one user's share is the whole; each of more users' is its subgraph's error at the
+    # solution, from the samples' errors the solution's point holds (one per user, in order)
     shares = [err / counts[0]] if len(users) == 1 else [
-        g.error(point.values) / n for g, n in zip(subgraphs, counts, strict=True)]
+        GraphPoint(g, point.values, (e,)).error() / n
+        for g, e, n in zip(subgraphs, point.sample_errors, counts, strict=True)]
     return Solution(shares, point, parts)
