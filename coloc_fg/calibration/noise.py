@@ -32,7 +32,7 @@ from ..clock import ClockModel
 from ..drift import DriftModel
 from ..trajectory import Trajectory
 from .graph_model import BatchParams, prepare_users, solve_users
-from .pairing import pair_poses
+from .pairing import pair_count
 from .sample_factors import GraphPoint
 
 #: what each component scales: BatchParams fields, and "drift" (the drift model's sigmas)
@@ -148,8 +148,7 @@ def fit_noise(recordings: list[tuple[Trajectory, Trajectory]], clocks: list[Cloc
     users = prepare_users(recordings, clocks, params, None)
     for user, x in zip(users, body_T_eye, strict=True):
         user.x = np.asarray(x, dtype=float)
-    samples = max(len(pair_poses(h, m, c)[0]) for (h, m), c in zip(recordings, clocks,
-                                                                    strict=True))
+    samples = max(pair_count(h, m, c) for (h, m), c in zip(recordings, clocks, strict=True))
     stride = max(stride, int(np.ceil(samples / max_samples)))
     base = [u.params for u in users]
     state: dict[str, object] = {}

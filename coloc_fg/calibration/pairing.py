@@ -41,6 +41,12 @@ def pair_poses(
     return t[keep], world_T_body.poses[keep], b
 
 
+def pair_count(track_T_eye: Trajectory, world_T_body: Trajectory,
+               clock: ClockModel | float = 0.0, max_gap_s: float = 0.1) -> int:
+    """How many pairs :func:`pair_poses` makes, without interpolating them."""
+    return int(paired(track_T_eye.deduplicated(), world_T_body.stamps, clock, max_gap_s)[1].sum())
+
+
 def paired(track_T_eye: Trajectory, reference_stamps: FloatArray,
            clock: ClockModel | float = 0.0, max_gap_s: float = 0.1
            ) -> tuple[FloatArray, np.ndarray]:

@@ -1,10 +1,10 @@
 """Pairing a calibration's two recordings: every ``step``-th pair is what slicing all pairs
-gives, bit for bit, without interpolating the rest."""
+gives, bit for bit, without interpolating the rest; ``pair_count`` counts the pairs."""
 
 import numpy as np
 import pytest
 
-from coloc_fg.calibration.pairing import pair_poses
+from coloc_fg.calibration.pairing import pair_count, pair_poses
 from coloc_fg.clock import ClockModel
 from coloc_fg.sim import SimConfig, simulate
 
@@ -15,6 +15,12 @@ def test_every_steps_pair_is_the_sliced_pairs(clock):
     headset, reference = user.headset.track_T_eye, user.reference.trajectory()
     every = pair_poses(headset, reference, clock)
     assert len(every[0]) > 1000
+    assert pair_count(headset, reference, clock) == len(every[0])
+    # the reference's clock 2 s behind: its last samples fall after the headset's span
+    shifted = ClockModel(clock.offset_s - 2.0, clock.drift_ppm) if isinstance(clock, ClockModel) \
+        else clock - 2.0
+    count = pair_count(headset, reference, shifted)
+    assert count == len(pair_poses(headset, reference, shifted)[0]) and count < len(every[0])
     for step in (2, 3, 7):
         some = pair_poses(headset, reference, clock, step=step)
         for got, want in zip(some, every, strict=True):
